@@ -1,0 +1,68 @@
+"""ornithopter-ocp: flapping-wing flight by modified strip theory, multi-body dynamics, collocation and IPOPT.
+
+The public surface, ``import ornithopter_ocp as oo``::
+
+    vehicle = oo.load_vehicle()                  # the shipped Cybird-P1 file, or a path
+    model = oo.build_model(vehicle)              # named CasADi Functions + a description by name
+    trim = oo.trim(model, targets={"mean_climb_rate": 0.0})
+    modes = oo.floquet(trim)                     # multipliers, branch-resolved modes, labels
+    orbit = oo.periodic_orbit(ode, x_guess, period_guess=6.0)   # any CasADi ODE
+    plan = oo.plan_altitude_change(model, trim, target_altitude=trim_altitude + 4.2, duration=20.0)
+
+SI units and radians throughout; degrees only in vehicle/scenario files and CLI flags named ``*_deg``.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .bvp import PeriodicSystem
+from .collocation import Mesh
+from .dynamics import Model, build_model
+from .floquet import FloquetError, FloquetResult, Mode, floquet
+from .model import ModelDescription, PeriodSpec, Variable
+from .orbit import OrbitError, PeriodicOrbit, periodic_orbit
+from .record import Check, SolveRecord
+from .simulate import SimulationResult, simulate, simulate_cvodes
+from .solver import SolverError, VerificationError
+from .tail_schedule import TailSchedule
+from .trim import TRIM_MESH, TrimError, TrimProblem, TrimResult, TrimWarning, trim
+from .vehicle import ConfigError, Vehicle, load_vehicle
+
+try:
+    __version__ = version("ornithopter-ocp")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree that was never installed
+    __version__ = "0+unknown"
+
+__all__ = [
+    "__version__",
+    "Check",
+    "ConfigError",
+    "FloquetError",
+    "FloquetResult",
+    "Mesh",
+    "Mode",
+    "Model",
+    "ModelDescription",
+    "OrbitError",
+    "PeriodSpec",
+    "PeriodicOrbit",
+    "PeriodicSystem",
+    "SimulationResult",
+    "SolveRecord",
+    "SolverError",
+    "TRIM_MESH",
+    "TailSchedule",
+    "TrimError",
+    "TrimProblem",
+    "TrimResult",
+    "TrimWarning",
+    "Variable",
+    "Vehicle",
+    "VerificationError",
+    "build_model",
+    "floquet",
+    "load_vehicle",
+    "periodic_orbit",
+    "simulate",
+    "simulate_cvodes",
+    "trim",
+]

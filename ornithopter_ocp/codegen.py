@@ -1,33 +1,59 @@
-"""Compile one small CasADi Function to C with gcc, cached on disk between runs.
+"""Compile small CasADi Functions to C with gcc, cached on disk, verified before use.
 
-Only small Functions (the right-hand side, a few thousand instructions) are compiled: compiling a
-whole NLP produces megabytes of C and minutes of gcc. The cache key is a hash of the serialised
-Function, the compiler flags and the CasADi version, so a changed model never loads a stale
-library. Compilation goes to a temporary file that is renamed into the cache (atomic).
+Only small Functions are compiled (the vehicle's ``flow`` and its Jacobian): compiling a whole NLP
+produces megabytes of C and minutes of gcc. Measured on this project's 2-core machine for the
+reference vehicle's ``flow`` + Jacobian (1 MB of C): ``-O0`` compiles in about 1.5 s and evaluates in
+about 38 us, ``-O1`` takes 15-20 s and evaluates in about 19 us, ``-O2`` about 21 s for the same speed.
+So a missing library is built at ``-O0`` at once and, unless ``ORNITHOPTER_OCP_BACKGROUND_COMPILE=0``,
+an ``-O1`` build is started in the background for later runs (it replaces the ``-O0`` one in the cache
+when it is done); the CasADi virtual machine is the fallback when no compiler works.
+
+Cache (``$ORNITHOPTER_OCP_CACHE``, else ``$XDG_CACHE_HOME/ornithopter-ocp``, else
+``~/.cache/ornithopter-ocp``): the file name holds a hash of the serialised Function, the CasADi
+version and the compiler flags, so a changed model never loads a stale library. Every library has
+a ``.sha256`` sidecar written after the compile; a library whose checksum does not match (truncated,
+swapped, edited) is rebuilt with a message, and a loaded library is compared with the original
+Function at a test point before it is used. Files are written atomically with mode 0644; a
+read-only cache falls back to a temporary folder with a warning.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import casadi as ca
+import numpy as np
 
-__all__ = ["CompiledFunction", "compile_function", "cache_dir"]
+__all__ = ["CompiledFunction", "compile_function", "compile_flow", "cache_dir"]
 
 _FLAGS = ("-O2", "-fPIC", "-shared")
+_FAST = "-O0"  # the immediate build of a large Function
+_BEST = "-O1"  # the background build
+_LARGE = 200_000  # bytes of C above which the immediate build uses -O0
+_EXT_OPTS = {"enable_forward": False, "enable_reverse": False, "jac_penalty": 0}
 
 
 def cache_dir() -> Path:
-    """Cache folder: ``$ORNITHOPTER_OCP_CACHE`` or ``~/.cache/ornithopter-ocp``."""
+    """Cache folder: ``$ORNITHOPTER_OCP_CACHE``, ``$XDG_CACHE_HOME/ornithopter-ocp`` or ``~/.cache/ornithopter-ocp``."""
     env = os.environ.get("ORNITHOPTER_OCP_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "ornithopter-ocp"
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "ornithopter-ocp"
+
+
+def _stderr(msg: str) -> None:
+    print(f"ornithopter-ocp: {msg}", file=sys.stderr, flush=True)
 
 
 @dataclass(frozen=True)
@@ -39,11 +65,108 @@ class CompiledFunction:
     cached: bool  #: True when the library came from the cache (no compile this run)
     compile_time_s: float  #: gcc wall time of this run (0 when cached)
     message: str  #: what happened
+    flags: tuple = ()  #: compiler flags of the library in use
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _writable(folder: Path, log: Callable[[str], None]) -> Path:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=folder, prefix=".probe", delete=True)
+        probe.close()
+        return folder
+    except OSError as exc:
+        fallback = Path(tempfile.gettempdir()) / f"ornithopter-ocp-{os.getuid()}"
+        fallback.mkdir(parents=True, exist_ok=True)
+        log(f"warning: compile cache {folder} is not writable ({exc.strerror}); using {fallback}")
+        return fallback
+
+
+def _verified(lib: Path, log) -> bool:
+    """The library exists and matches its checksum sidecar (a mismatch removes both)."""
+    side = lib.with_suffix(".sha256")
+    if not lib.exists():
+        return False
+    try:
+        ok = side.exists() and side.read_text().split()[0] == _sha256(lib)
+    except (OSError, IndexError):
+        ok = False
+    if not ok:
+        log(f"compiled library {lib} does not match its checksum (truncated or replaced): rebuilding it")
+        for f in (lib, side):
+            try:
+                f.unlink()
+            except OSError:
+                pass
+    return ok
+
+
+def _probe_agrees(fn: ca.Function, ext: ca.Function) -> bool:
+    """Evaluate both at a reproducible test point: a wrong library gives other numbers (or NaN)."""
+    rng = np.random.default_rng(12345)
+    args = [rng.uniform(0.1, 1.0, fn.sparsity_in(i).shape) for i in range(fn.n_in())]
+    try:
+        a = [np.asarray(v, float) for v in fn(*args)] if fn.n_out() > 1 else [np.asarray(fn(*args), float)]
+        b = [np.asarray(v, float) for v in ext(*args)] if ext.n_out() > 1 else [np.asarray(ext(*args), float)]
+    except RuntimeError:
+        return False
+    return all(x.shape == y.shape and np.allclose(x, y, rtol=1e-9, atol=1e-12, equal_nan=True) for x, y in zip(a, b))
+
+
+def _generate(fn: ca.Function, folder: Path, stem: str, derivatives: bool) -> Path:
+    src = f"{stem}.c"
+    gen = ca.CodeGenerator(src, {"with_header": False})
+    gen.add(fn)
+    if derivatives:
+        gen.add(fn.jacobian())
+    gen.generate(str(folder) + os.sep)
+    return folder / src
+
+
+def _compile(compiler: str, flags, src: Path, lib: Path) -> tuple[bool, str]:
+    fd, tmp = tempfile.mkstemp(prefix=f".{lib.name}.", suffix=".tmp", dir=lib.parent)
+    os.close(fd)
+    proc = subprocess.run([compiler, *flags, str(src), "-o", tmp, "-lm"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        os.unlink(tmp)
+        return False, proc.stderr.strip()[:300]
+    os.chmod(tmp, 0o644)
+    digest = _sha256(Path(tmp))
+    os.replace(tmp, lib)
+    side_tmp = lib.with_suffix(".sha256.tmp")
+    side_tmp.write_text(f"{digest}  {lib.name}\n")
+    os.chmod(side_tmp, 0o644)
+    os.replace(side_tmp, lib.with_suffix(".sha256"))
+    return True, ""
+
+
+def _background(compiler: str, flags, src: Path, lib: Path) -> None:
+    """Start a detached compile of ``src`` into ``lib`` (with its sidecar); it outlives this process."""
+    tmp = lib.with_name(f".{lib.name}.bg.tmp")
+    q = shlex.quote
+    script = (f"{q(compiler)} {' '.join(q(f) for f in flags)} {q(str(src))} -o {q(str(tmp))} -lm && "
+              f"chmod 644 {q(str(tmp))} && sha256sum {q(str(tmp))} | cut -d' ' -f1 > {q(str(tmp))}.sum && "
+              f"mv {q(str(tmp))} {q(str(lib))} && "
+              f"(echo \"$(cat {q(str(tmp))}.sum)  {q(lib.name)}\" > {q(str(lib.with_suffix('.sha256')))}) ; "
+              f"rm -f {q(str(tmp))} {q(str(tmp))}.sum {q(str(src))}")
+    try:
+        subprocess.Popen(["sh", "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True)
+    except OSError:
+        pass
 
 
 def compile_function(fn: ca.Function, *, directory: str | Path | None = None, compiler: str = "gcc",
-                     flags: tuple[str, ...] = _FLAGS, derivatives: bool = False) -> CompiledFunction:
-    """Compile ``fn`` to a shared library (or load it from the cache).
+                     flags: tuple[str, ...] = _FLAGS, derivatives: bool = False,
+                     log: Callable[[str], None] | None = _stderr, background: bool | None = None) -> CompiledFunction:
+    """Compile ``fn`` to a shared library (or load it from the cache, verified).
 
     Parameters
     ----------
@@ -54,49 +177,67 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     compiler : str
         C compiler executable.
     flags : tuple of str
-        Compiler flags.
+        Compiler flags of the best build (the optimisation level is chosen as described in the module
+        docstring for large Functions).
     derivatives : bool
-        Also compile its Jacobian and first-order forward and reverse derivatives (``jac_``,
-        ``fwd1_``, ``adj1_``), which CasADi then uses for exact derivatives of the loaded Function
-        (as in an NLP built on it). Compiled with ``-O1``: the derivative code is large and gcc's
-        time grows fast with the optimisation level.
+        Also compile its Jacobian (``jac_<name>``), which CasADi then uses for every derivative of the
+        loaded Function (as in an NLP built on it).
+    log : callable, optional
+        Where the "compiling (once, about N s)" and cache messages go (stderr by default; None: silent).
+    background : bool, optional
+        Start the optimised build in the background after a fast one (default: unless the environment
+        sets ``ORNITHOPTER_OCP_BACKGROUND_COMPILE=0``).
 
     Returns
     -------
     CompiledFunction
-        Falls back to the uncompiled Function (``compiled=False``) when no compiler is available or
-        the compile fails; the reason is in ``message``.
+        Falls back to the uncompiled Function (``compiled=False``) when no compiler is available or the
+        compile fails; the reason is in ``message``.
     """
-    folder = Path(directory) if directory is not None else cache_dir()
-    if derivatives:
-        flags = tuple("-O1" if f.startswith("-O") else f for f in flags)
-    tag = " ".join((compiler, *flags, ca.__version__, "derivatives" if derivatives else ""))
+    say = log or (lambda _msg: None)
+    folder = _writable(Path(directory) if directory is not None else cache_dir(), say)
+    if background is None:
+        background = os.environ.get("ORNITHOPTER_OCP_BACKGROUND_COMPILE", "1") != "0"
+    base_flags = tuple(f for f in flags if not f.startswith("-O"))
+    opt = next((f for f in flags if f.startswith("-O")), "-O2")
+    tag = " ".join((compiler, *base_flags, ca.__version__, "derivatives" if derivatives else ""))
     key = hashlib.sha256(fn.serialize().encode() + tag.encode()).hexdigest()[:20]
-    lib = folder / f"{fn.name()}_{key}.so"
-    # With derivatives, CasADi is told to use the compiled Jacobian for every derivative request:
-    # its default builds a Jacobian from one single-direction forward sweep per colour, 3-4x slower.
-    ext_opts = {"enable_forward": False, "enable_reverse": False, "jac_penalty": 0} if derivatives else {}
-    if lib.exists():
-        return CompiledFunction(ca.external(fn.name(), str(lib), ext_opts), True, True, 0.0, f"loaded {lib}")
+    stem = f"{fn.name()}_{key}"
+    ext_opts = _EXT_OPTS if derivatives else {}
+    best_level = _BEST if derivatives else opt
+    for level in (best_level, _FAST):
+        lib = folder / f"{stem}{level}.so"
+        if _verified(lib, say):
+            ext = ca.external(fn.name(), str(lib), ext_opts)
+            if _probe_agrees(fn, ext):
+                return CompiledFunction(ext, True, True, 0.0, f"loaded {lib}", (*base_flags, level))
+            say(f"compiled library {lib} disagrees with the model (another model's library?): rebuilding it")
+            lib.unlink(missing_ok=True)
+            lib.with_suffix(".sha256").unlink(missing_ok=True)
     if shutil.which(compiler) is None:
         return CompiledFunction(fn, False, False, 0.0, f"no compiler {compiler!r}: using the CasADi VM")
-    folder.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
-        src = f"{fn.name()}_{key}.c"
-        gen = ca.CodeGenerator(src, {"with_header": False})
-        gen.add(fn)
-        if derivatives:
-            for extra in (fn.jacobian(), fn.forward(1), fn.reverse(1)):
-                gen.add(extra)
-        gen.generate(tmp + os.sep)
-        out = Path(tmp) / lib.name
-        proc = subprocess.run([compiler, *flags, str(Path(tmp) / src), "-o", str(out), "-lm"],
-                              capture_output=True, text=True)
-        if proc.returncode != 0:
-            return CompiledFunction(fn, False, False, time.perf_counter() - t0,
-                                    f"compile failed ({proc.stderr.strip()[:300]}): using the CasADi VM")
-        os.replace(out, lib)
+        src = _generate(fn, Path(tmp), stem, derivatives)
+        large = src.stat().st_size > _LARGE
+        level = _FAST if (derivatives and large) else best_level
+        estimate = max(1, round(src.stat().st_size / (700_000 if level == _FAST else 60_000)))
+        say(f"compiling {fn.name()} to C (once, about {estimate} s at {level})")
+        lib = folder / f"{stem}{level}.so"
+        ok, err = _compile(compiler, (*base_flags, level), src, lib)
+        if ok and level != best_level and background:
+            keep = folder / f"{stem}.bg.c"
+            shutil.copy(src, keep)
+            _background(compiler, (*base_flags, best_level), keep, folder / f"{stem}{best_level}.so")
     dt = time.perf_counter() - t0
-    return CompiledFunction(ca.external(fn.name(), str(lib), ext_opts), True, False, dt,
-                            f"compiled {lib} in {dt:.1f} s")
+    if not ok:
+        return CompiledFunction(fn, False, False, dt, f"compile failed ({err}): using the CasADi VM")
+    ext = ca.external(fn.name(), str(lib), ext_opts)
+    if not _probe_agrees(fn, ext):
+        return CompiledFunction(fn, False, False, dt, f"compiled {lib} disagrees with the model: using the CasADi VM")
+    return CompiledFunction(ext, True, False, dt, f"compiled {lib} in {dt:.1f} s", (*base_flags, level))
+
+
+def compile_flow(flow: ca.Function, *, progress=None) -> CompiledFunction:
+    """The vehicle's ``flow`` with its Jacobian, compiled (see :func:`compile_function`)."""
+    return compile_function(flow, derivatives=True)

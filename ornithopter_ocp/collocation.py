@@ -12,11 +12,12 @@ the parameters (a flapping period ``1/f`` with f free).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
-__all__ = ["collocation_points", "CollocationCoefficients", "coefficients", "Transcription"]
+__all__ = ["collocation_points", "CollocationCoefficients", "coefficients", "Transcription", "Mesh", "interpolate_nodes"]
 
 
 def collocation_points(degree: int, scheme: str) -> np.ndarray:
@@ -44,7 +45,12 @@ class CollocationCoefficients:
 
 
 def coefficients(degree: int, scheme: str) -> CollocationCoefficients:
-    """Collocation coefficients (see :class:`CollocationCoefficients`)."""
+    """Collocation coefficients (see :class:`CollocationCoefficients`); computed once per (degree, scheme)."""
+    return _coefficients(int(degree), str(scheme))
+
+
+@lru_cache(maxsize=None)
+def _coefficients(degree: int, scheme: str) -> CollocationCoefficients:
     tau = np.concatenate([[0.0], collocation_points(degree, scheme)])
     d = int(degree)
     C = np.zeros((d + 1, d + 1))
@@ -60,6 +66,8 @@ def coefficients(degree: int, scheme: str) -> CollocationCoefficients:
         for r in range(d + 1):
             C[j, r] = dpoly(tau[r])
         B[j] = np.polyint(poly)(1.0)
+    for a in (tau, C, D, B):
+        a.setflags(write=False)
     return CollocationCoefficients(tau=tau, C=C, D=D, B=B)
 
 
@@ -194,3 +202,91 @@ class Transcription:
         """Decision vector from a state history ``x_of_t(t) -> (nx,)`` at the nodes' times ``t_of_s(s)``."""
         ts = np.array([t_of_s(s) for s in self.s])
         return np.concatenate([np.asarray(x_of_t(t), dtype=float).ravel() for t in ts])
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A collocation mesh over one horizon: ``intervals`` equal intervals of ``degree`` points each.
+
+    Parameters
+    ----------
+    intervals : int
+        N >= 1.
+    degree : int
+        d >= 1.
+    scheme : {"legendre", "radau"}
+    """
+
+    intervals: int
+    degree: int
+    scheme: str = "legendre"
+
+    def __post_init__(self) -> None:
+        for name in ("intervals", "degree"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise ValueError(f"Mesh.{name} = {v!r}; expected an integer >= 1")
+            object.__setattr__(self, name, int(v))
+        if self.scheme not in ("legendre", "radau"):
+            raise ValueError(f"Mesh.scheme = {self.scheme!r}; expected 'legendre' or 'radau'")
+
+    @property
+    def points(self) -> int:
+        """State nodes N (d + 1) + 1."""
+        return self.intervals * (self.degree + 1) + 1
+
+    def nodes(self) -> np.ndarray:
+        """Normalised node times s in [0, 1] (interval starts, collocation points, the end)."""
+        tau = np.concatenate([[0.0], collocation_points(self.degree, self.scheme)])
+        return np.concatenate([(k + tau) / self.intervals for k in range(self.intervals)] + [[1.0]])
+
+    def collocation_index(self) -> np.ndarray:
+        """Positions of the collocation points among the nodes (interval by interval)."""
+        d = self.degree
+        return np.array([k * (d + 1) + r for k in range(self.intervals) for r in range(1, d + 1)])
+
+    def quadrature_weights(self) -> np.ndarray:
+        """Weights over the collocation points whose sum with y(s) is the integral of y over s in [0, 1]
+        (the collocation quadrature: Gauss-Legendre or Radau weights per interval)."""
+        tau = collocation_points(self.degree, self.scheme)
+        # weights of the interpolant through the collocation points alone
+        V = np.vander(tau, increasing=True).T
+        w = np.linalg.solve(V, 1.0 / np.arange(1, self.degree + 1))
+        return np.tile(w, self.intervals) / self.intervals
+
+    def refined(self, factor: int = 2) -> "Mesh":
+        """The same degree and scheme with ``factor`` times the intervals."""
+        return Mesh(self.intervals * int(factor), self.degree, self.scheme)
+
+    def to_json(self) -> dict:
+        """``{intervals, degree, scheme}``."""
+        return {"intervals": self.intervals, "degree": self.degree, "scheme": self.scheme}
+
+    @classmethod
+    def from_json(cls, d) -> "Mesh":
+        """Inverse of :meth:`to_json` (``backend`` and other keys ignored)."""
+        return cls(int(d["intervals"]), int(d["degree"]), d.get("scheme", "legendre"))
+
+
+def interpolate_nodes(mesh: Mesh, X: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The collocation polynomial of a solution on ``mesh`` (nodes X, nx x points) at normalised times s.
+
+    Within each interval the state is the degree-d Lagrange polynomial through the interval's start
+    and collocation points, so a solution moved to a finer mesh keeps its accuracy.
+    """
+    X = np.asarray(X, dtype=float)
+    s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, 1.0)
+    n, d = mesh.intervals, mesh.degree
+    tau = np.concatenate([[0.0], collocation_points(d, mesh.scheme)])
+    k = np.minimum((s * n).astype(int), n - 1)
+    loc = s * n - k
+    out = np.zeros((X.shape[0], s.size))
+    for j in range(d + 1):
+        basis = np.ones_like(loc)
+        for r in range(d + 1):
+            if r != j:
+                basis *= (loc - tau[r]) / (tau[j] - tau[r])
+        out += X[:, k * (d + 1) + j] * basis
+    at_end = s >= 1.0
+    out[:, at_end] = X[:, [-1]]
+    return out

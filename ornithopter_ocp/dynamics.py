@@ -14,11 +14,14 @@ parameters ``p`` = :data:`PARAM_NAMES`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Mapping
 
 import casadi as ca
 import numpy as np
+
+from .model import ModelDescription, PeriodSpec, Variable
 
 from .aero.common import strips_of
 from .aero.extended import extended_wing_loads
@@ -28,14 +31,72 @@ from .kinematics import SINUSOID, FlappingSchedule
 from .mass import mass_properties_expr, parts
 from .vehicle import Vehicle, load_vehicle
 
-__all__ = ["STATE_NAMES", "PARAM_NAMES", "Model", "build_model"]
+__all__ = ["STATE_NAMES", "PARAM_NAMES", "OUTPUT_NAMES", "Model", "build_model", "describe"]
 
 STATE_NAMES = ("x_E", "z_E", "theta", "u", "w", "q")
 STATE_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s")
 PARAM_NAMES = ("frequency", "amplitude", "twist_amplitude", "twist_phase", "incidence", "mass_centre_x")
 PARAM_UNITS = ("Hz", "rad", "rad", "rad", "rad", "m")
-#: the reduced (periodic) state: x_E and z_E are cyclic
+#: outputs of the ``flow`` Function (the cycle-mean targets of a trim are their means)
+OUTPUT_NAMES = ("airspeed", "alpha", "flight_path_angle", "altitude", "climb_rate", "power", "pitch")
+#: positions of the reduced (periodic) state (theta, u, w, q): x_E and z_E are cyclic. Kept for scripts
+#: written against earlier versions; the solvers use ``model.description.periodic_states``.
 REDUCED = (2, 3, 4, 5)
+#: lift coefficient of the reference speed (the wing loading's speed at this C_L)
+REFERENCE_LIFT_COEFFICIENT = 0.5
+
+
+def reference_speed(vehicle: Vehicle) -> float:
+    """Speed at which the wing carries the weight at C_L = 0.5: sqrt(2 W / (rho S C_L)) [m/s]."""
+    return math.sqrt(2.0 * vehicle.weight / (vehicle.air.density * vehicle.wing.area * REFERENCE_LIFT_COEFFICIENT))
+
+
+def describe(vehicle: Vehicle) -> ModelDescription:
+    """States, control, parameters and outputs of the longitudinal model, with units and bounds.
+
+    Bounds of the states are the model's envelope (upright, forward flight: |theta| < 90 deg, u > 0.5 m/s);
+    bounds of the tail pitch and the parameters come from the vehicle file's ``[limits]``. Characteristic
+    scales make a perturbation's energy an equivalent speed: ``du, dw`` in m/s, ``U dtheta`` and
+    ``l dq`` with U the reference speed and l the radius of gyration of the whole vehicle.
+    """
+    U = reference_speed(vehicle)
+    inertia = float(mass_properties_expr(vehicle, 0.0, 0.0, vehicle.body.mass_centre_x)[2])
+    gyration = math.sqrt(inertia / vehicle.mass)
+    lim = vehicle.limits
+
+    def bounded(name, unit, desc, scale):
+        lo, hi = lim.of(name)
+        return Variable(name=name, unit=unit, description=desc, scale=scale, lower=lo, upper=hi)
+
+    states = (
+        Variable(name="x_E", unit="m", description="horizontal position of the hinge (forward +)"),
+        Variable(name="z_E", unit="m", description="vertical position of the hinge (down +); altitude = -z_E"),
+        Variable(name="theta", unit="rad", description="pitch attitude (nose-up +)", scale=1.0 / U,
+                 lower=-math.pi / 2, upper=math.pi / 2),
+        Variable(name="u", unit="m/s", description="body-axis forward velocity of the hinge", lower=0.5),
+        Variable(name="w", unit="m/s", description="body-axis downward velocity of the hinge"),
+        Variable(name="q", unit="rad/s", description="pitch rate (nose-up +)", scale=1.0 / gyration),
+    )
+    controls = (bounded("tail_pitch", "rad", "tail pitch, trailing edge up +", 0.1),)
+    params = (
+        bounded("frequency", "Hz", "flapping frequency", vehicle.flapping.frequency),
+        bounded("amplitude", "rad", "flapping amplitude theta1_max", 0.5),
+        bounded("twist_amplitude", "rad", "tip twist amplitude beta0_max", 0.5),
+        bounded("twist_phase", "rad", "twist phase lead psi", 1.0),
+        bounded("incidence", "rad", "wing incidence theta_w", 0.1),
+        bounded("mass_centre_x", "m", "body x of the body mass centre", vehicle.body.length),
+    )
+    outputs = (
+        Variable(name="airspeed", unit="m/s", description="speed of the hinge through the air", scale=U),
+        Variable(name="alpha", unit="rad", description="angle of attack atan2(w, u)"),
+        Variable(name="flight_path_angle", unit="rad", description="climb angle theta - alpha"),
+        Variable(name="altitude", unit="m", description="altitude -z_E"),
+        Variable(name="climb_rate", unit="m/s", description="rate of climb -dz_E/dt"),
+        Variable(name="power", unit="W", description="input power of the flapping wings"),
+        Variable(name="pitch", unit="rad", description="pitch attitude theta"),
+    )
+    return ModelDescription(states=states, controls=controls, params=params, outputs=outputs,
+                            cyclic=("x_E", "z_E"), period=PeriodSpec.frequency("frequency"))
 
 
 def _rot(theta):
@@ -46,12 +107,15 @@ def _rot(theta):
 
 @dataclass(frozen=True)
 class Model:
-    """The vehicle's longitudinal model as named CasADi Functions.
+    """The vehicle's longitudinal model as named CasADi Functions and its description.
 
     Attributes
     ----------
     rhs : casadi.Function
         ``rhs(t, x, u, p) -> xdot``.
+    flow : casadi.Function
+        ``flow(t, x, u, p) -> xdot, y`` with y the outputs :attr:`output_names` (one evaluation for the
+        dynamics and every cycle-mean quantity; the Function the solvers compile and share).
     aero : casadi.Function
         ``aero(t, x, u, p) -> force_x, force_z, moment, wing_lift, wing_thrust, wing_power,
         tail_alpha``: aerodynamic resultant in body axes [N], moment about the hinge [N m], the
@@ -62,6 +126,11 @@ class Model:
         ``mass(t, p) -> x_cg, z_cg, pitch_inertia`` (system mass centre in body axes, inertia about it).
     momentum : casadi.Function
         ``momentum(t, x, p) -> linear (inertial x, z) [kg m/s], angular_cg [kg m^2/s], cg_inertial [m]``.
+    description : ModelDescription
+        Names, units, scales and bounds of the states, the control, the parameters and the outputs;
+        cyclic states (x_E, z_E) and the period (1 / frequency).
+    default_p, default_u : ndarray
+        Parameters and control of the vehicle file (SI).
     """
 
     vehicle: Vehicle
@@ -77,11 +146,30 @@ class Model:
     param_names: tuple = PARAM_NAMES
     param_units: tuple = PARAM_UNITS
     options: dict = field(default_factory=dict)
+    flow: ca.Function | None = None
+    description: ModelDescription | None = None
+    default_u: np.ndarray = field(default_factory=lambda: np.zeros(1))
+    cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def nx(self) -> int:
         """Number of states (6)."""
         return len(self.state_names)
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        """Control names (``tail_pitch``)."""
+        return self.description.control_names
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        """Names of the entries of the ``flow`` outputs y."""
+        return self.description.output_names
+
+    @property
+    def reference_speed(self) -> float:
+        """Speed at which the wing carries the weight at C_L = 0.5 [m/s] (a scale, not a trim)."""
+        return reference_speed(self.vehicle)
 
     def p_from(self, values: Mapping[str, float] | None = None, **kwargs: float) -> np.ndarray:
         """Parameter vector from the defaults overridden by a name -> value mapping (SI, radians).
@@ -94,14 +182,12 @@ class Model:
             On a non-finite value.
         """
         vals = dict(values or {}, **kwargs)
-        p = self.default_p.copy()
         for name, v in vals.items():
             if name not in self.param_names:
                 raise KeyError(f"unknown parameter {name!r}; expected one of {list(self.param_names)}")
             if not np.isfinite(v):
                 raise ValueError(f"parameter {name} = {v!r}; expected a finite number")
-            p[self.param_names.index(name)] = float(v)
-        return p
+        return self.description.vector("params", vals, self.default_p)
 
     def p_dict(self, p) -> dict[str, float]:
         """Name -> value of a parameter vector."""
@@ -109,8 +195,79 @@ class Model:
         return dict(zip(self.param_names, p.tolist()))
 
     def period_of(self, p) -> float:
-        """Flapping period 1/f [s] of a parameter vector."""
-        return 1.0 / float(np.asarray(p, dtype=float).ravel()[self.param_names.index("frequency")])
+        """Period [s] of a parameter vector (from the description's period: 1 / frequency)."""
+        return self.description.period.period_of(self.param_names, p)
+
+    def start_state(self, *, airspeed: float, alpha: float, altitude: float = 0.0) -> np.ndarray:
+        """State of level flight (flight-path angle 0) at airspeed [m/s], angle of attack [rad], altitude [m]."""
+        if not (math.isfinite(airspeed) and airspeed > 0):
+            raise ValueError(f"airspeed = {airspeed!r}; expected a finite airspeed > 0 [m/s]")
+        for name, v in (("alpha", alpha), ("altitude", altitude)):
+            if not math.isfinite(v):
+                raise ValueError(f"{name} = {v!r}; expected a finite number")
+        x = np.zeros(self.nx)
+        d = self.description
+        x[d.index("states", "z_E")] = -altitude
+        x[d.index("states", "theta")] = alpha
+        x[d.index("states", "u")] = airspeed * math.cos(alpha)
+        x[d.index("states", "w")] = airspeed * math.sin(alpha)
+        return x
+
+    def position_start(self, altitude: float, x_e: float = 0.0) -> dict[str, float]:
+        """Start values of the cyclic states (x_E, z_E) at an altitude [m]."""
+        return {"x_E": float(x_e), "z_E": -float(altitude)}
+
+    def altitude_of(self, x) -> np.ndarray:
+        """Altitude [m] of states (last axis or first axis of length nx)."""
+        x = np.asarray(x, float)
+        i = self.description.index("states", "z_E")
+        return -(x[..., i] if x.shape[-1] == self.nx else x[i])
+
+    def periodic_system(self, *, compiled: bool = True):
+        """The model as a :class:`~ornithopter_ocp.bvp.PeriodicSystem` whose parameters are the model's
+        parameters followed by its controls (held constant over an orbit).
+
+        ``compiled``: call the compiled ``flow`` from MX problems (fast); otherwise inline the SX ``flow``
+        into expanded SX problems (no compiler needed; slower to build and to evaluate).
+        """
+        from .bvp import PeriodicSystem
+
+        key = ("periodic_system", bool(compiled))
+        if key in self.cache:
+            return self.cache[key]
+        d = self.description
+        comp = self.compiled_flow() if compiled else None
+        use_compiled = comp is not None and comp.compiled
+        fn = comp.function if use_compiled else self.flow
+        sym = ca.MX.sym if use_compiled else ca.SX.sym
+        npar, nu = len(d.params), len(d.controls)
+        t, x, th = sym("t"), sym("x", self.nx), sym("p", npar + nu)
+        xdot, y = fn(t, x, th[npar:], th[:npar])
+        flow = ca.Function("vehicle_flow", [t, x, th], [xdot, y], ["t", "x", "p"], ["xdot", "y"])
+        ts, xs, ths = ca.SX.sym("t"), ca.SX.sym("x", self.nx), ca.SX.sym("p", npar + nu)
+        twin = ca.Function("vehicle_flow", [ts, xs, ths], list(self.flow(ts, xs, ths[npar:], ths[:npar])),
+                           ["t", "x", "p"], ["xdot", "y"])
+        desc = ModelDescription(states=d.states, params=d.params + d.controls, outputs=d.outputs, cyclic=d.cyclic,
+                                period=d.period)
+        system = PeriodicSystem(flow=flow, description=desc, name="vehicle", expandable=not use_compiled,
+                                twin=twin if use_compiled else None)
+        self.cache[key] = system
+        return system
+
+    def theta(self, p=None, u=None) -> np.ndarray:
+        """The periodic system's parameter vector: parameters then controls."""
+        p = self.default_p if p is None else np.asarray(p, float).ravel()
+        u = self.default_u if u is None else np.atleast_1d(np.asarray(u, float)).ravel()
+        return np.concatenate([p, u])
+
+    def compiled_flow(self, *, progress=None):
+        """The ``flow`` Function and its Jacobian compiled to C (cached on disk; see
+        :mod:`ornithopter_ocp.codegen`), or the original when no compiler works."""
+        from .codegen import compile_flow
+
+        if "compiled_flow" not in self.cache:
+            self.cache["compiled_flow"] = compile_flow(self.flow, progress=progress)
+        return self.cache["compiled_flow"]
 
 
 def build_model(config: Vehicle | str | None = None, *, strips: int | None = None,
@@ -213,6 +370,9 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
                           [airspeed, alpha, theta - alpha, -x[1], climb, aero_out[5]], names_in,
                           ["airspeed", "alpha", "flight_path_angle", "altitude", "climb_rate", "power"])
 
+    y = ca.vertcat(airspeed, alpha, theta - alpha, -x[1], climb, aero_out[5], theta)
+    flow = ca.Function("flow", [t, x, u, p], [xdot, y], names_in, ["xdot", "y"])
+
     xc, zc, inertia = mass_properties_expr(vehicle, phi, 0.0, xcg)
     mass_fn = ca.Function("mass", [t, p], [xc, zc, inertia], ["t", "p"], ["x_cg", "z_cg", "pitch_inertia"])
 
@@ -232,4 +392,5 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
     return Model(vehicle=vehicle, rhs=rhs, aero=aero, outputs=outputs, mass=mass_fn, momentum=momentum,
                  default_p=default_p, schedule=schedule,
                  options={"strips": strips_of(vehicle, strips).count, "aerodynamics": aerodynamics,
-                          "gravity": gravity, "lumping": lumping})
+                          "gravity": gravity, "lumping": lumping},
+                 flow=flow, description=describe(vehicle), default_u=np.zeros(1))

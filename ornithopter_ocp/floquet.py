@@ -1,16 +1,18 @@
-"""Floquet stability of a trimmed periodic orbit: multipliers, exponents with the frequency branch
-resolved, mode shapes and labels, and a confirmation of each mode's growth in time.
+"""Floquet stability of a periodic orbit: multipliers, branch-resolved exponents and modes.
 
-The monodromy is computed two independent ways (CVODES sensitivities; condensation of the
-collocation equations at the trim) and their agreement, with the change under mesh refinement, is
-the accuracy measure. x_E and z_E are cyclic, so the 6 x 6 monodromy is block triangular: its first
-two columns are unit vectors (two multipliers exactly 1) and the other four multipliers are those of
-the reduced block (theta, u, w, q).
+``floquet(orbit)`` works on any :class:`~ornithopter_ocp.orbit.PeriodicOrbit`; given a vehicle trim
+(:class:`~ornithopter_ocp.trim.TrimResult`) it adds the vehicle's mode labels (phugoid, short period)
+and the cross-checks of :mod:`~ornithopter_ocp.modes`.
 
-A Floquet exponent ``lambda = ln(mu)/T`` is defined only up to ``i 2 pi k / T``. The branch k of each
-mode is resolved by continuation from zero flapping amplitude (where the orbit is an equilibrium of a
-time-invariant system and lambda is an eigenvalue of its Jacobian): along a homotopy of the
-flapping and twist amplitudes, each exponent takes the branch nearest its previous value.
+The fast default path: the monodromy by condensation of the collocation equations linearised at the
+orbit's nodes (no integration), all nx multipliers, each mode's branch from the harmonic content of
+its eigenfunction (:mod:`~ornithopter_ocp.harmonics`), and a cheap consistency check (Liouville's
+formula ``det Phi = exp(int tr A dt)``; for an autonomous orbit also the trivial multiplier 1).
+``verify=True`` adds the independent CVODES-sensitivity monodromy (``method_agreement``) and the
+multipliers on the orbit re-solved on a mesh with twice the intervals (``mesh_change``).
+
+Cyclic states (nothing depends on them) make the monodromy block triangular: their multipliers are
+exactly 1 and the modes are those of the block of the periodic states.
 """
 
 from __future__ import annotations
@@ -18,50 +20,36 @@ from __future__ import annotations
 import cmath
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping
 
 import casadi as ca
 import numpy as np
 
-from .dynamics import REDUCED, Model
-from .collocation import coefficients
-from .monodromy import monodromy_collocation, monodromy_sensitivity
-from .simulate import simulate_cvodes
-from .trim import TrimProblem, TrimResult
+from .harmonics import AMBIGUOUS_SHARE, resolve_branch
+from .monodromy import interval_condensation, monodromy_sensitivity, product_qr, propagate_nodes
+from .record import Check, SolveRecord
+from .solver import SolverError
 
-__all__ = ["Mode", "FloquetResult", "floquet", "jacobian_at_nodes", "exponent_continuation"]
+__all__ = ["Mode", "FloquetResult", "FloquetError", "floquet", "jacobian_at_nodes", "analyse_orbit",
+           "FLOQUET_TOL"]
 
-_R = list(REDUCED)
-
-
-def _jac_function(model: Model) -> ca.Function:
-    t, x, u, p = ca.SX.sym("t"), ca.SX.sym("x", 6), ca.SX.sym("u"), ca.SX.sym("p", len(model.param_names))
-    return ca.Function("rhs_jac_x", [t, x, u, p], [ca.jacobian(model.rhs(t, x, u, p), x)], ["t", "x", "u", "p"], ["A"])
+#: tolerance of the Floquet checks (Liouville, trivial multiplier, method agreement, mesh change)
+FLOQUET_TOL = 1e-6
 
 
-def jacobian_at_nodes(model: Model, trim: TrimResult, *, collocation_only: bool = True,
-                      jac: ca.Function | None = None) -> np.ndarray:
-    """``df/dx`` at the trim's collocation points (interval by interval), shape (N d, 6, 6).
-
-    ``jac``: a prebuilt ``rhs_jac_x`` Function (built here when omitted), to reuse across calls.
-    """
-    n, d = trim.mesh["intervals"], trim.mesh["degree"]
-    idx = np.array([k * (d + 1) + r for k in range(n) for r in range(1, d + 1)]) if collocation_only \
-        else np.arange(trim.t.size)
-    jac = jac if jac is not None else _jac_function(model)
-    J = jac.map(idx.size)(trim.t[idx], trim.X[:, idx], trim.tail_pitch, trim.p)
-    J = np.array(J)  # 6 x (6 * n_pts)
-    return J.reshape(6, idx.size, 6).transpose(1, 0, 2)
+class FloquetError(SolverError):
+    """The Floquet analysis could not be trusted (a failed check, or an unverified orbit)."""
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class Mode:
-    """One Floquet mode (of the reduced state).
+    """One Floquet mode (of the periodic states).
 
-    ``multiplier`` mu, exponent ``lambda = (ln|mu| + i (arg mu + 2 pi branch)) / T`` [1/s], ``period_s``
-    (2 pi / |Im lambda|, inf for a real mode), damping ratio ``-Re lambda / |lambda|``, time to half
-    (Re lambda < 0) or double (> 0) amplitude, shape (eigenvector of the reduced monodromy,
-    normalised to unit largest component, by state), ``label``.
+    ``multiplier`` mu; exponent ``lambda = (ln mu + 2 pi i branch) / T`` [1/s] with the branch from the
+    eigenfunction's harmonic content; ``period_s`` = 2 pi / |Im lambda| (inf for a non-oscillatory
+    mode); damping ratio ``-Re lambda / |lambda|``; time to half (Re lambda < 0) or double amplitude;
+    ``shape`` the eigenvector by state (normalised to unit largest scaled component).
     """
 
     label: str
@@ -72,74 +60,251 @@ class Mode:
     damping_ratio: float
     time_to_half_s: float | None
     time_to_double_s: float | None
-    shape: np.ndarray
-    growth_per_period_simulated: float | None = None
+    shape: Mapping[str, complex]
+    branch_energy_share: float
+    branch_ambiguous: bool
+    candidate_periods_s: tuple
     label_reason: str = ""
-    simulated_amplitude: list | None = None  #: |modal component| once per period, normalised
+    continuation_branch: int | None = None
+    growth_per_period_simulated: float | None = None
+    simulated_amplitude: tuple | None = None
+
+    @property
+    def shape_vector(self) -> np.ndarray:
+        """The shape as an array in the order of its states."""
+        return np.array(list(self.shape.values()), complex)
 
     def to_json(self) -> dict:
         """Public JSON."""
+        fin = lambda v: v if v is not None and math.isfinite(v) else None  # noqa: E731
         return {
-            "label": self.label,
-            "label_reason": self.label_reason,
-            "multiplier": [self.multiplier.real, self.multiplier.imag],
-            "abs_multiplier": abs(self.multiplier),
+            "label": self.label, "label_reason": self.label_reason,
+            "multiplier": [self.multiplier.real, self.multiplier.imag], "abs_multiplier": abs(self.multiplier),
             "arg_multiplier_rad": cmath.phase(self.multiplier),
-            "exponent": [self.exponent.real, self.exponent.imag],
-            "branch": self.branch,
-            "period_s": self.period_s if math.isfinite(self.period_s) else None,
-            "damping_ratio": self.damping_ratio,
-            "time_to_half_s": self.time_to_half_s,
-            "time_to_double_s": self.time_to_double_s,
-            "shape": {n: [complex(v).real, complex(v).imag] for n, v in zip(("theta", "u", "w", "q"), self.shape)},
+            "exponent": [self.exponent.real, self.exponent.imag], "branch": self.branch,
+            "period_s": fin(self.period_s), "damping_ratio": self.damping_ratio,
+            "time_to_half_s": self.time_to_half_s, "time_to_double_s": self.time_to_double_s,
+            "shape": {n: [complex(v).real, complex(v).imag] for n, v in self.shape.items()},
+            "branch_energy_share": self.branch_energy_share, "branch_ambiguous": self.branch_ambiguous,
+            "candidate_periods_s": [fin(v) for v in self.candidate_periods_s],
+            "continuation_branch": self.continuation_branch,
             "growth_per_period_simulated": self.growth_per_period_simulated,
             "growth_error": (abs(self.growth_per_period_simulated - abs(self.multiplier))
                              if self.growth_per_period_simulated is not None else None),
-            "simulated_amplitude": self.simulated_amplitude,
+            "simulated_amplitude": list(self.simulated_amplitude) if self.simulated_amplitude else None,
         }
 
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> "Mode":
+        """Inverse of :meth:`to_json`."""
+        inf = lambda v: math.inf if v is None else float(v)  # noqa: E731
+        return cls(label=d["label"], label_reason=d.get("label_reason", ""), multiplier=complex(*d["multiplier"]),
+                   exponent=complex(*d["exponent"]), branch=int(d["branch"]), period_s=inf(d["period_s"]),
+                   damping_ratio=float(d["damping_ratio"]), time_to_half_s=d.get("time_to_half_s"),
+                   time_to_double_s=d.get("time_to_double_s"),
+                   shape={k: complex(*v) for k, v in d["shape"].items()},
+                   branch_energy_share=float(d["branch_energy_share"]), branch_ambiguous=bool(d["branch_ambiguous"]),
+                   candidate_periods_s=tuple(inf(v) for v in d["candidate_periods_s"]),
+                   continuation_branch=d.get("continuation_branch"),
+                   growth_per_period_simulated=d.get("growth_per_period_simulated"),
+                   simulated_amplitude=tuple(d["simulated_amplitude"]) if d.get("simulated_amplitude") else None)
 
-@dataclass
+
+@dataclass(frozen=True, kw_only=True)
 class FloquetResult:
-    """Multipliers and modes of a trim, with their accuracy."""
+    """Multipliers and modes of a periodic orbit, with their accuracy.
 
-    trim: TrimResult
-    monodromy: np.ndarray  #: 6 x 6, collocation condensation
-    monodromy_sensitivity: np.ndarray  #: 6 x 6, CVODES
-    multipliers: np.ndarray  #: 6 complex (two exactly 1 first)
-    modes: list
-    method_agreement: float  #: max |Phi_colloc - Phi_sens|
-    multiplier_agreement: float  #: max |mu_colloc - mu_sens| (matched)
-    mesh_change: float | None  #: max |mu(N) - mu(2N)|
-    averaged_eigenvalues: np.ndarray  #: eigenvalues of the cycle-averaged reduced Jacobian [1/s]
-    continuation: dict = field(default_factory=dict)
-    timings: dict = field(default_factory=dict)
+    Attributes
+    ----------
+    orbit : PeriodicOrbit or TrimResult
+        The analysed orbit (``trim`` is the same object, for vehicle trims).
+    multipliers : ndarray (nx,) complex
+        All multipliers; the trivial ones (cyclic states, the flow direction) first.
+    trivial : int
+        How many of them are trivial.
+    monodromy : ndarray (nx, nx)
+        By condensation of the collocation equations.
+    modes : tuple of Mode
+        One per real multiplier and per complex pair, slowest first.
+    record : SolveRecord
+        The checks: ``liouville``; ``trivial_multiplier`` (autonomous); with ``verify``:
+        ``method_agreement`` and ``mesh_change``.
+    monodromy_sensitivity : ndarray or None
+        By CVODES sensitivities (``verify``).
+    extras : dict
+        Analysis-specific additions (continuation, cycle-averaged model, comparison).
+    """
+
+    orbit: Any
+    multipliers: np.ndarray
+    trivial: int
+    monodromy: np.ndarray
+    modes: tuple
+    record: SolveRecord
+    monodromy_sensitivity: np.ndarray | None = None
+    extras: Mapping[str, Any] = field(default_factory=dict)
+    timings: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """Every check passed."""
+        return self.record.success
+
+    @property
+    def trim(self):
+        """The analysed orbit (vehicle trims: the TrimResult)."""
+        return self.orbit
+
+    def _check_value(self, name: str):
+        c = self.record.check(name)
+        return c.value if c is not None else None
+
+    @property
+    def method_agreement(self) -> float | None:
+        """max |Phi_collocation - Phi_CVODES| (``verify``)."""
+        return self._check_value("method_agreement")
+
+    @property
+    def multiplier_agreement(self) -> float | None:
+        """max |mu_collocation - mu_CVODES|, matched (``verify``)."""
+        return self.record.diagnostics.get("multiplier_agreement")
+
+    @property
+    def mesh_change(self) -> float | None:
+        """max |mu(N) - mu(2N)| (``verify``)."""
+        return self._check_value("mesh_change")
+
+    @property
+    def continuation(self) -> dict:
+        """The amplitude continuation of the exponents (vehicle trims with ``verify``)."""
+        return self.extras.get("continuation", {})
+
+    @property
+    def averaged_eigenvalues(self) -> np.ndarray:
+        """Eigenvalues of the cycle-averaged reduced Jacobian [1/s] (vehicle trims)."""
+        return np.asarray(self.extras.get("averaged_eigenvalues", []), complex)
+
+    def mode(self, label: str) -> Mode:
+        """The mode with this label."""
+        for m in self.modes:
+            if m.label == label:
+                return m
+        raise KeyError(f"no mode labelled {label!r}; labels: {[m.label for m in self.modes]}")
+
+    @property
+    def max_abs_multiplier(self) -> float:
+        """Largest |mu| of the non-trivial multipliers."""
+        return float(max(abs(m.multiplier) for m in self.modes)) if self.modes else float("nan")
 
     def to_json(self) -> dict:
-        """Public JSON (``multipliers``, ``monodromy``, ``method_agreement``, ``mesh_change``, ``trim``, ``modes``)."""
-        tr = self.trim
+        """Public JSON (keys of earlier versions kept)."""
+        orb = self.orbit
+        trim = orb.to_json() if hasattr(orb, "to_json") else {}
+        trim.pop("orbit", None)
         return {
+            "success": self.success, "record": self.record.to_json(),
             "multipliers": [[m.real, m.imag] for m in self.multipliers],
-            "monodromy": self.monodromy,
-            "monodromy_sensitivity": self.monodromy_sensitivity,
-            "method_agreement": self.method_agreement,
-            "multiplier_agreement": self.multiplier_agreement,
-            "mesh_change": self.mesh_change,
-            "trivial_multipliers": [[m.real, m.imag] for m in self.multipliers[:2]],
-            "trim": {"x0": tr.x0, "u": tr.tail_pitch, "p": tr.p, "param_names": list(tr.param_names),
-                     "period_s": tr.period_s, "tail_pitch_deg": math.degrees(tr.tail_pitch),
-                     "mean_airspeed_mps": tr.means["airspeed"], "mesh": tr.mesh,
-                     "periodicity_residual": tr.periodicity_residual},
-            "modes": [m.to_json() for m in self.modes],
+            "trivial_multipliers": [[m.real, m.imag] for m in self.multipliers[:self.trivial]],
+            "max_abs_multiplier": self.max_abs_multiplier,
+            "monodromy": self.monodromy, "monodromy_sensitivity": self.monodromy_sensitivity,
+            "method_agreement": self.method_agreement, "multiplier_agreement": self.multiplier_agreement,
+            "mesh_change": self.mesh_change, "liouville_error": self._check_value("liouville"),
+            "trim": trim, "modes": [m.to_json() for m in self.modes],
             "averaged_model_eigenvalues": [[complex(v).real, complex(v).imag] for v in self.averaged_eigenvalues],
-            "continuation": self.continuation,
-            "timings_s": self.timings,
+            "continuation": self.continuation, "timings_s": dict(self.timings),
+            **{k: v for k, v in self.extras.items() if k not in ("continuation", "averaged_eigenvalues")},
         }
 
 
-def _reduced_eig(phi: np.ndarray):
-    vals, vecs = np.linalg.eig(phi[np.ix_(_R, _R)])
-    return vals, vecs
+def _jacobian_function(system) -> ca.Function:
+    sym = ca.SX.sym if system.expandable else ca.MX.sym
+    t, x, p = sym("t"), sym("x", system.nx), sym("p", len(system.description.params))
+    xdot, _ = system.evaluate(t, x, p)
+    return ca.Function("flow_jac_x", [t, x, p], [ca.jacobian(xdot, x)], ["t", "x", "p"], ["A"])
+
+
+def jacobian_at_nodes(system, t: np.ndarray, X: np.ndarray, p, idx: np.ndarray,
+                      jac: ca.Function | None = None) -> np.ndarray:
+    """``df/dx`` at the nodes ``idx`` of an orbit, shape (len(idx), nx, nx)."""
+    jac = jac if jac is not None else _jacobian_function(system)
+    J = np.asarray(jac.map(idx.size)(t[idx], X[:, idx], np.asarray(p, float)), float)
+    nx = system.nx
+    return J.reshape(nx, idx.size, nx).transpose(1, 0, 2)
+
+
+def _liouville(A: np.ndarray, mesh, T: float, phi: np.ndarray, mults: np.ndarray) -> Check:
+    """Liouville's formula ``det Phi = exp(int tr A dt)``: the error of det Phi, relative to the product of
+    the multipliers outside the unit circle (so that strongly contracting directions, whose multipliers
+    are tiny and irrelevant to stability, do not dominate it)."""
+    tr = np.trace(A, axis1=1, axis2=2)
+    exact = math.exp(float(mesh.quadrature_weights() @ tr) * T)
+    big = np.abs(mults)[np.abs(mults) > 1.0]
+    err = abs(float(np.linalg.det(phi)) - exact) / max(1.0, float(np.prod(big)))
+    return Check(name="liouville", value=err, tolerance=FLOQUET_TOL,
+                 description="|det Phi - exp(int tr A dt)| / prod(max(|mu|, 1)) (Liouville's formula)")
+
+
+def _mode(mu, T, mesh, nodes, scale, names, label="") -> Mode:
+    if abs(mu) < 1e-280:  # a superstable direction (the multiplier underflows): no frequency to resolve
+        v = nodes[0] / scale
+        shape = dict(zip(names, (v / v[np.argmax(np.abs(v))] * scale).tolist()))
+        return Mode(label=label, multiplier=complex(mu), exponent=complex(-math.inf, 0.0), branch=0,
+                    period_s=math.inf, damping_ratio=1.0, time_to_half_s=0.0, time_to_double_s=None, shape=shape,
+                    branch_energy_share=1.0, branch_ambiguous=False, candidate_periods_s=(math.inf, math.inf))
+    br = resolve_branch(mu, T, mesh, nodes, scale)
+    lam = br.exponent
+    osc = abs(lam.imag) > 1e-9
+    v = nodes[0] / scale
+    v = v / v[np.argmax(np.abs(v))] * 1.0
+    shape = dict(zip(names, (v * scale).tolist()))
+    return Mode(label=label, multiplier=complex(mu), exponent=lam, branch=br.branch,
+                period_s=2 * math.pi / abs(lam.imag) if osc else math.inf,
+                damping_ratio=-lam.real / abs(lam) if abs(lam) > 0 else float("nan"),
+                time_to_half_s=math.log(2) / -lam.real if lam.real < 0 else None,
+                time_to_double_s=math.log(2) / lam.real if lam.real > 0 else None, shape=shape,
+                branch_energy_share=br.share, branch_ambiguous=br.share < AMBIGUOUS_SHARE,
+                candidate_periods_s=br.candidate_periods_s)
+
+
+def analyse_orbit(system, *, t, X, p, period: float, mesh, periodic_states, autonomous: bool,
+                  jac: ca.Function | None = None):
+    """The condensation path: monodromy, multipliers, modes and the consistency checks.
+
+    Returns
+    -------
+    (phi, multipliers, trivial, modes, checks, A_collocation)
+    """
+    desc = system.description
+    idx = mesh.collocation_index()
+    A = jacobian_at_nodes(system, t, X, p, idx, jac)
+    mats, Ys = interval_condensation(A, mesh.intervals, mesh.degree, mesh.scheme, period)
+    phi = product_qr(mats)
+    per = desc.indices("states", periodic_states)
+    scale = desc.scales("states")[per]
+    vals, vecs = np.linalg.eig(phi[np.ix_(per, per)])
+    checks = [_liouville(A, mesh, period, phi, vals)]
+    trivial = len(desc.state_names) - len(per)
+    keep = list(range(vals.size))
+    if autonomous:
+        j = int(np.argmin(np.abs(vals - 1.0)))
+        checks.append(Check(name="trivial_multiplier", value=float(abs(vals[j] - 1.0)), tolerance=FLOQUET_TOL,
+                            description="|mu - 1| of the flow-direction multiplier of an autonomous orbit"))
+        keep.remove(j)
+        trivial += 1
+    modes = []
+    for j in keep:
+        v = np.zeros(system.nx, complex)
+        v[per] = vecs[:, j]
+        nodes = propagate_nodes(mats, Ys, v)[:, per]
+        modes.append(_mode(vals[j], period, mesh, nodes, scale, [desc.state_names[i] for i in per]))
+    # one entry per complex pair (the one with Im lambda > 0) and every real mode; slowest first
+    kept = [m for m in modes if not (m.exponent.imag < -1e-9 and abs(m.multiplier.imag) > 1e-12)]
+    kept.sort(key=lambda m: abs(m.exponent))
+    triv = np.ones(trivial, complex)
+    if autonomous:
+        triv[-1] = vals[int(np.argmin(np.abs(vals - 1.0)))]
+    mults = np.concatenate([triv, vals[keep].astype(complex)])
+    return phi, mults, trivial, tuple(kept), checks, A
 
 
 def _match(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -152,212 +317,110 @@ def _match(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def exponent_continuation(model: Model, trim: TrimResult, *, steps: int = 8, intervals: int | None = None,
-                          degree: int | None = None) -> dict:
-    """Continue the reduced multipliers from zero flapping and twist amplitude to the trim's.
-
-    The homotopy scales amplitude and twist amplitude by s in [0, 1] at the trim's tail pitch and
-    other parameters, solving the periodic orbit (no targets: the climb rate is free) at each step.
-    At s = 0 the system is time-invariant and the exponents are the eigenvalues of its Jacobian at
-    the equilibrium (branch 0 by definition). Each later exponent takes the branch k that puts
-    ``(ln mu + 2 pi i k)/T`` nearest the previous step's exponent.
-
-    Returns
-    -------
-    dict
-        ``scale`` (s values), ``exponents`` (list per step of 4 complex as [re, im]), ``branches``
-        (per mode at s = 1), ``order`` (the mode order, matched along the path).
-    """
-    n = intervals or trim.mesh["intervals"]
-    d = degree or trim.mesh["degree"]
-    prob = TrimProblem(model, free=(), targets=(), intervals=n, degree=d, scheme=trim.mesh["scheme"],
-                       backend=trim.mesh.get("backend", "compiled"))
-    ia, ib = model.param_names.index("amplitude"), model.param_names.index("twist_amplitude")
-    T = trim.period_s
-    scales = np.linspace(0.0, 1.0, steps + 1)[::-1]  # from the trim down, warm-started, then reversed
-    orbits = {}
-    guess = trim
-    for sc in scales:
-        p = trim.p.copy()
-        p[ia] *= sc
-        p[ib] *= sc
-        r = prob.solve((), p=p, tail_pitch=trim.tail_pitch, altitude=-trim.x0[1], guess=guess, check=False,
-                       raise_on_failure=False)
-        if not r.success:
-            raise RuntimeError(f"exponent continuation: periodic orbit not found at amplitude scale {sc:g} "
-                               f"({r.status})")
-        orbits[sc] = r
-        guess = r
-    path = []
-    prev = None
-    branches = None
-    jac = _jac_function(model)
-    for sc in scales[::-1]:
-        r = orbits[sc]
-        A = jacobian_at_nodes(model, r, jac=jac)
-        phi = monodromy_collocation(A, r.mesh["intervals"], r.mesh["degree"], r.mesh["scheme"], T)
-        mu, _ = _reduced_eig(phi)
-        if prev is None:
-            A0 = A[0][np.ix_(_R, _R)]  # time-invariant at s = 0: every node has the same Jacobian
-            lam = np.linalg.eigvals(A0)
-            # order the multipliers like the eigenvalues: mu = exp(lambda T)
-            mu = _match(np.exp(lam * T), mu)
-            lam_fl = [_nearest_branch(m, T, l_)[0] for m, l_ in zip(mu, lam)]
-            prev = np.array(lam_fl)
-            branches = [0] * 4
-        else:
-            mu = _match(np.exp(prev * T), mu)
-            res = [_nearest_branch(m, T, l_) for m, l_ in zip(mu, prev)]
-            prev = np.array([x[0] for x in res])
-            branches = [x[1] for x in res]
-        path.append(prev.copy())
-    return {"scale": scales[::-1].tolist(), "exponents": [[[v.real, v.imag] for v in row] for row in path],
-            "final_exponents": [[v.real, v.imag] for v in path[-1]], "branches": branches}
+def _xdot_function(system) -> ca.Function:
+    sym = ca.SX.sym if system.expandable else ca.MX.sym
+    t, x, p = sym("t"), sym("x", system.nx), sym("p", len(system.description.params))
+    xdot, _ = system.evaluate(t, x, p)
+    return ca.Function("flow_xdot", [t, x, p], [xdot], ["t", "x", "p"], ["xdot"])
 
 
-def _nearest_branch(mu: complex, T: float, target: complex) -> tuple[complex, int]:
-    base = cmath.log(complex(mu)) / T
-    k = int(round((target.imag - base.imag) * T / (2 * math.pi)))
-    return base + 2j * math.pi * k / T, k
+def sensitivity_check(system, x0, p, period: float, phi: np.ndarray, mults: np.ndarray, trivial: int,
+                      periodic_states) -> tuple[Check, float, np.ndarray]:
+    """The CVODES-sensitivity monodromy against the condensation: (check, multiplier agreement, Phi_CVODES)."""
+    phi_s, _ = monodromy_sensitivity(_xdot_function(system.differentiable), x0, p, 0.0, period)
+    per = system.description.indices("states", periodic_states)
+    nontrivial = mults[trivial:]
+    mu_s = _match(nontrivial, np.linalg.eigvals(phi_s[np.ix_(per, per)]))
+    check = Check(name="method_agreement", value=float(np.abs(phi - phi_s).max()), tolerance=FLOQUET_TOL,
+                  description="max |Phi_collocation - Phi_CVODES| (CVODES forward sensitivities, tol 1e-12)")
+    return check, float(np.abs(nontrivial - mu_s).max()) if mu_s.size else 0.0, phi_s
 
 
-def _label(shape: np.ndarray, lam: complex, speed: float) -> tuple[str, str]:
-    """Phugoid: speed/attitude exchange (|du/U| > |dw/U|); short period: w/q (angle of attack) mode."""
-    th, u, w, q = (abs(complex(v)) for v in shape)
-    du, dal = u / speed, w / speed
-    if abs(lam.imag) < 1e-9:
-        kind = "aperiodic"
-        return (f"{kind} ({'speed' if du > dal else 'angle-of-attack'} dominated; phugoid/short-period labels do "
-                "not apply)", f"real exponent; |du/U| = {du:.3g}, |dw/U| = {dal:.3g}")
-    if du > dal:
-        return "phugoid", f"|du/U| = {du:.3g} > |dw/U| = {dal:.3g}: speed/attitude exchange"
-    return "short period", f"|dw/U| = {dal:.3g} >= |du/U| = {du:.3g}: angle of attack and pitch rate"
+def mesh_change_check(mults: np.ndarray, refined_mults: np.ndarray, trivial: int, mesh) -> Check:
+    """Change of the non-trivial multipliers when the orbit is re-solved on a finer mesh."""
+    a = mults[trivial:]
+    b = _match(a, refined_mults[trivial:])
+    return Check(name="mesh_change", value=float(np.abs(a - b).max()) if a.size else 0.0, tolerance=FLOQUET_TOL,
+                 description=f"max |mu(N) - mu(2N)|, the orbit re-solved on {mesh.refined()}")
 
 
-def floquet(model: Model, trim: TrimResult, *, refine: bool = True, continuation_steps: int = 8,
-            confirm_periods: int = 4, confirm: bool = True) -> FloquetResult:
-    """Floquet analysis of a trimmed orbit.
+def floquet(*args, verify: bool = False, **kwargs) -> FloquetResult:
+    """Floquet analysis of a periodic orbit.
+
+    ``floquet(orbit)`` for any :class:`~ornithopter_ocp.orbit.PeriodicOrbit`; ``floquet(trim)`` or
+    ``floquet(model, trim)`` for a vehicle trim (mode labels and the vehicle's cross-checks, see
+    :func:`ornithopter_ocp.modes.vehicle_floquet` for its options).
 
     Parameters
     ----------
-    model : Model
-    trim : TrimResult
-        A converged trim (its collocation nodes are used for the condensation).
-    refine : bool
-        Also trim on the mesh with twice the intervals and report the multipliers' change.
-    continuation_steps : int
-        Steps of the amplitude homotopy that resolves the branches.
-    confirm_periods : int
-        Periods of nonlinear flight per mode for the growth check (0 to skip).
-    confirm : bool
-        Run the growth check.
+    orbit : PeriodicOrbit or TrimResult
+        A verified orbit (``success``); its ``system`` must be attached.
+    verify : bool
+        Also the CVODES monodromy (``method_agreement``) and the refined-mesh multipliers
+        (``mesh_change``); the vehicle path adds the continuation cross-check and the growth check.
+
+    Returns
+    -------
+    FloquetResult
+
+    Raises
+    ------
+    ValueError
+        If the orbit was not verified (``success`` False) or has no system attached.
     """
-    if not trim.success:
-        raise ValueError("trim did not converge (success=False); expected a converged trim")
-    T = trim.period_s
-    timings = {}
-    t0 = time.perf_counter()
-    jac = _jac_function(model)
-    A = jacobian_at_nodes(model, trim, jac=jac)
-    phi_c = monodromy_collocation(A, trim.mesh["intervals"], trim.mesh["degree"], trim.mesh["scheme"], T)
-    timings["collocation"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    t_, x_, p_ = ca.SX.sym("t"), ca.SX.sym("x", 6), ca.SX.sym("p", len(model.param_names) + 1)
-    ode = ca.Function("flight_ode", [t_, x_, p_], [model.rhs(t_, x_, p_[-1], p_[:-1])])
-    phi_s, _ = monodromy_sensitivity(ode, trim.x0, np.concatenate([trim.p, [trim.tail_pitch]]), 0.0, T)
-    timings["sensitivity"] = time.perf_counter() - t0
+    from .trim import TrimResult
 
-    mu_c, vec_c = _reduced_eig(phi_c)
-    mu_s, _ = _reduced_eig(phi_s)
-    mu_s = _match(mu_c, mu_s)
-    agreement = float(np.abs(phi_c - phi_s).max())
-    mult_agree = float(np.abs(mu_c - mu_s).max())
-    mesh_change = None
-    if refine:
+    if len(args) == 2:
+        model, orbit = args
+    elif len(args) == 1:
+        model, orbit = None, args[0]
+    else:
+        raise TypeError("floquet(orbit) or floquet(model, trim)")
+    if isinstance(orbit, TrimResult):
+        from .modes import vehicle_floquet
+
+        return vehicle_floquet(model or orbit.model, orbit, verify=verify, **kwargs)
+    if kwargs:
+        raise TypeError(f"floquet(orbit) got unexpected options {sorted(kwargs)}")
+    return generic_floquet(orbit, verify=verify)
+
+
+def generic_floquet(orbit, *, verify: bool = False) -> FloquetResult:
+    """Floquet analysis of a :class:`~ornithopter_ocp.orbit.PeriodicOrbit` (see :func:`floquet`)."""
+    if not getattr(orbit, "success", False):
+        raise ValueError("the orbit was not verified (success=False); expected a converged orbit that passed its "
+                         "periodicity check")
+    if orbit.system is None:
+        raise ValueError("the orbit has no system attached (loaded from JSON?); pass the orbit returned by "
+                         "periodic_orbit or attach its system")
+    t0 = time.perf_counter()
+    phi, mults, trivial, modes, checks, _ = analyse_orbit(
+        orbit.system, t=orbit.t, X=orbit.X, p=orbit.p, period=orbit.period_s, mesh=orbit.mesh,
+        periodic_states=orbit.periodic_states, autonomous=orbit.autonomous)
+    timings = {"collocation": time.perf_counter() - t0}
+    diagnostics: dict = {}
+    phi_s = None
+    if verify:
+        from .orbit import refine_orbit
+
         t0 = time.perf_counter()
-        fine = TrimProblem(model, free=trim.free, targets=tuple(trim.targets), intervals=2 * trim.mesh["intervals"],
-                           degree=trim.mesh["degree"], scheme=trim.mesh["scheme"],
-                           backend=trim.mesh.get("backend", "compiled"))
-        rf = fine.solve(tuple(trim.targets.values()), p=trim.p, tail_pitch=trim.tail_pitch, altitude=-trim.x0[1],
-                        guess=trim, check=False)
-        Af = jacobian_at_nodes(model, rf, jac=jac)
-        phi_f = monodromy_collocation(Af, rf.mesh["intervals"], rf.mesh["degree"], rf.mesh["scheme"], rf.period_s)
-        mu_f = _match(mu_c, _reduced_eig(phi_f)[0])
-        mesh_change = float(np.abs(mu_f - mu_c).max())
+        check, diagnostics["multiplier_agreement"], phi_s = sensitivity_check(
+            orbit.system, orbit.x0, orbit.p, orbit.period_s, phi, mults, trivial, orbit.periodic_states)
+        checks.append(check)
+        timings["sensitivity"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        fine = refine_orbit(orbit)
+        _, mults_f, *_ = analyse_orbit(fine.system, t=fine.t, X=fine.X, p=fine.p, period=fine.period_s,
+                                       mesh=fine.mesh, periodic_states=fine.periodic_states,
+                                       autonomous=fine.autonomous)
+        checks.append(mesh_change_check(mults, mults_f, trivial, orbit.mesh))
         timings["refinement"] = time.perf_counter() - t0
-
-    # cycle-averaged linear model (reduced state), by the collocation quadrature on the nodes
-    Aall = jacobian_at_nodes(model, trim, collocation_only=False, jac=jac)[:-1]
-    weights = np.concatenate([coefficients(trim.mesh["degree"], trim.mesh["scheme"]).B] * trim.mesh["intervals"])
-    A_avg = np.tensordot(weights / trim.mesh["intervals"], Aall, axes=1)[np.ix_(_R, _R)]
-    lam_avg = np.linalg.eigvals(A_avg)
-
-    t0 = time.perf_counter()
-    cont = exponent_continuation(model, trim, steps=continuation_steps)
-    timings["continuation"] = time.perf_counter() - t0
-    lam_cont = np.array([complex(a, b) for a, b in cont["final_exponents"]])
-    mu_from_cont = np.exp(lam_cont * T)
-    order = [int(np.argmin(np.abs(mu_c - m))) for m in mu_from_cont]
-
-    modes = []
-    speed = trim.means["airspeed"]
-    for i, j in enumerate(order):
-        mu = complex(mu_c[j])
-        lam, k = _nearest_branch(mu, T, complex(lam_cont[i]))
-        v = vec_c[:, j]
-        v = v / v[np.argmax(np.abs(v))]
-        period = 2 * math.pi / abs(lam.imag) if abs(lam.imag) > 1e-9 else math.inf
-        zeta = -lam.real / abs(lam) if abs(lam) > 0 else float("nan")
-        half = math.log(2) / -lam.real if lam.real < 0 else None
-        dbl = math.log(2) / lam.real if lam.real > 0 else None
-        label, why = _label(v, lam, speed)
-        modes.append(Mode(label=label, multiplier=mu, exponent=lam, branch=k, period_s=period, damping_ratio=zeta,
-                          time_to_half_s=half, time_to_double_s=dbl, shape=v, label_reason=why))
-    # keep one entry per complex pair (the one with Im lambda > 0) and every real mode
-    kept = []
-    for m in modes:
-        if m.exponent.imag < -1e-9 and any(abs(o.exponent - m.exponent.conjugate()) < 1e-6 for o in modes):
-            continue
-        kept.append(m)
-    kept.sort(key=lambda m: abs(m.exponent))
-    _relabel(kept)
-    if confirm and confirm_periods > 0:
-        t0 = time.perf_counter()
-        _, vl = np.linalg.eig(phi_c[np.ix_(_R, _R)].T)  # left eigenvectors
-        mul = np.linalg.eigvals(phi_c[np.ix_(_R, _R)])
-        for m in kept:
-            m.growth_per_period_simulated, m.simulated_amplitude = _simulated_growth(model, trim, m, vl, mul,
-                                                                                     confirm_periods)
-        timings["confirmation"] = time.perf_counter() - t0
-    full = np.concatenate([[1.0 + 0j, 1.0 + 0j], mu_c.astype(complex)])
-    return FloquetResult(trim=trim, monodromy=phi_c, monodromy_sensitivity=phi_s, multipliers=full, modes=kept,
-                         method_agreement=agreement, multiplier_agreement=mult_agree, mesh_change=mesh_change,
-                         averaged_eigenvalues=lam_avg, continuation=cont, timings=timings)
+    record = SolveRecord(converged=True, status="condensation", method="collocation condensation",
+                         checks=tuple(checks), diagnostics=diagnostics, solve_time_s=sum(timings.values()))
+    return FloquetResult(orbit=orbit, multipliers=mults, trivial=trivial, monodromy=phi, modes=modes, record=record,
+                         monodromy_sensitivity=phi_s, timings=timings)
 
 
-def _relabel(modes: list) -> None:
-    """Among oscillatory modes, the slowest speed-dominated one is the phugoid and the fastest
-    angle-of-attack-dominated one the short period; further ones keep a descriptive label."""
-    osc = [m for m in modes if math.isfinite(m.period_s)]
-    seen = set()
-    for m in sorted(osc, key=lambda m: abs(m.exponent)):
-        if m.label in seen:
-            m.label = f"oscillatory ({m.label}-like)"
-        seen.add(m.label)
-
-
-def _simulated_growth(model: Model, trim: TrimResult, mode: Mode, vl: np.ndarray, mul: np.ndarray,
-                      periods: int, eps: float = 1e-5) -> tuple[float, list]:
-    """Growth per period of the mode's component in a nonlinear simulation from the perturbed orbit."""
-    j = int(np.argmin(np.abs(mul - mode.multiplier)))
-    w = vl[:, j]
-    v = mode.shape
-    scale = eps * np.array([1.0, trim.means["airspeed"], trim.means["airspeed"], 10.0])
-    x0 = trim.x0.copy()
-    dx = np.real(v)  # a real perturbation: for a complex pair it excites both, the projection separates them
-    x0[_R] += scale.max() * dx / np.abs(dx).max()
-    T = trim.period_s
-    sim = simulate_cvodes(model, x0, periods * T, trim.tail_pitch, trim.p, t_out=np.arange(periods + 1) * T,
-                          rtol=1e-12, atol=1e-14)
-    c = np.array([w @ (sim.x[k, _R] - trim.x0[_R]) for k in range(periods + 1)])
-    return float(np.abs(c[-1] / c[0]) ** (1.0 / periods)), (np.abs(c) / abs(c[0])).tolist()
+def with_modes(result: FloquetResult, modes, **changes) -> FloquetResult:
+    """A copy with other modes (and other fields)."""
+    return replace(result, modes=tuple(modes), **changes)

@@ -20,8 +20,10 @@ import casadi as ca
 import numpy as np
 
 from .collocation import coefficients
+from .interrupts import interruptible
 
-__all__ = ["monodromy_sensitivity", "interval_transition_matrices", "monodromy_collocation", "product_qr"]
+__all__ = ["monodromy_sensitivity", "interval_condensation", "interval_transition_matrices", "propagate_nodes",
+           "monodromy_collocation", "product_qr"]
 
 
 def monodromy_sensitivity(ode: ca.Function, x0, p, t0: float, period: float, *, rtol: float = 1e-12,
@@ -44,23 +46,27 @@ def monodromy_sensitivity(ode: ca.Function, x0, p, t0: float, period: float, *, 
     (Phi, x_end) : ndarray (nx, nx), ndarray (nx,)
     """
     nx = ode.size1_in(1)
-    t = ca.SX.sym("t")
-    x = ca.SX.sym("x", nx)
-    pp = ca.SX.sym("p", ode.size1_in(2))
-    dae = {"x": x, "t": t, "p": pp, "ode": ode(t, x, pp)}
+    sym = ca.SX.sym if ode.is_a("SXFunction") else ca.MX.sym
+    t = sym("t")
+    x = sym("x", nx)
+    pp = sym("p", ode.size1_in(2))
+    out = ode(t, x, pp)
+    dae = {"x": x, "t": t, "p": pp, "ode": out[0] if isinstance(out, (list, tuple)) else out}
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000, "fsens_err_con": True}
     integ = ca.integrator("monodromy_cvodes", "cvodes", dae, float(t0), [float(t0 + period)], opts)
     xs = ca.MX.sym("x0", nx)
     ps = ca.MX.sym("p", ode.size1_in(2))
     xf = integ(x0=xs, p=ps)["xf"]
     fn = ca.Function("monodromy_sens", [xs, ps], [ca.jacobian(xf, xs), xf])
-    phi, xe = fn(np.asarray(x0, float), np.asarray(p, float))
+    with interruptible():
+        phi, xe = fn(np.asarray(x0, float), np.asarray(p, float))
     return np.array(phi), np.array(xe).ravel()
 
 
-def interval_transition_matrices(A_nodes: np.ndarray, intervals: int, degree: int, scheme: str,
-                                 period: float) -> list[np.ndarray]:
-    """Interval transition matrices of the linearised collocation equations.
+def interval_condensation(A_nodes: np.ndarray, intervals: int, degree: int, scheme: str,
+                          period: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Interval transition matrices of the linearised collocation equations, and each interval's
+    collocation states per unit start state.
 
     Parameters
     ----------
@@ -70,28 +76,58 @@ def interval_transition_matrices(A_nodes: np.ndarray, intervals: int, degree: in
         The mesh (as in :class:`ornithopter_ocp.collocation.Transcription`).
     period : float
         Horizon T [s].
+
+    Returns
+    -------
+    (mats, Ys) : lists of ndarray
+        ``mats[k]`` (nx x nx) maps the state at the start of interval k to its end; ``Ys[k]``
+        (degree nx x nx) maps it to the states at the interval's collocation points (stacked).
     """
     cf = coefficients(degree, scheme)
     n, d = intervals, degree
     nx = A_nodes.shape[1]
     hT = period / n
     eye = np.eye(nx)
-    mats = []
+    # the constant part of the interval system: sum_j C_jr X_j, and the start's column b
+    base = np.zeros((d * nx, d * nx))
+    b = np.zeros((d * nx, nx))
+    for r in range(1, d + 1):
+        rows = slice((r - 1) * nx, r * nx)
+        b[rows] = -cf.C[0, r] * eye
+        for j in range(1, d + 1):
+            base[rows, (j - 1) * nx:j * nx] = cf.C[j, r] * eye
+    Dr = np.hstack([cf.D[j] * eye for j in range(1, d + 1)])
+    mats, Ys = [], []
     for k in range(n):
-        M = np.zeros((d * nx, d * nx))
-        b = np.zeros((d * nx, nx))
-        for r in range(1, d + 1):
-            rows = slice((r - 1) * nx, r * nx)
-            b[rows] = -cf.C[0, r] * eye
-            for j in range(1, d + 1):
-                blk = cf.C[j, r] * eye
-                if j == r:
-                    blk = blk - hT * A_nodes[k * d + r - 1]
-                M[rows, (j - 1) * nx:j * nx] = blk
+        M = base.copy()
+        for r in range(d):
+            rows = slice(r * nx, (r + 1) * nx)
+            M[rows, rows] -= hT * A_nodes[k * d + r]
         Y = np.linalg.solve(M, b)  # collocation states per unit start state
-        Dr = np.hstack([cf.D[j] * eye for j in range(1, d + 1)])
+        Ys.append(Y)
         mats.append(cf.D[0] * eye + Dr @ Y)
-    return mats
+    return mats, Ys
+
+
+def interval_transition_matrices(A_nodes: np.ndarray, intervals: int, degree: int, scheme: str,
+                                 period: float) -> list[np.ndarray]:
+    """Interval transition matrices of the linearised collocation equations (see
+    :func:`interval_condensation`)."""
+    return interval_condensation(A_nodes, intervals, degree, scheme, period)[0]
+
+
+def propagate_nodes(mats: list[np.ndarray], Ys: list[np.ndarray], v: np.ndarray) -> np.ndarray:
+    """The linearised solution from ``v`` at every node of the mesh (nodes x nx): interval starts,
+    collocation points and the end, in the order of the collocation decision vector."""
+    nx = v.size
+    out = []
+    vk = np.asarray(v)
+    for M, Y in zip(mats, Ys):
+        out.append(vk[None, :])
+        out.append((Y @ vk).reshape(-1, nx))
+        vk = M @ vk
+    out.append(vk[None, :])
+    return np.vstack(out)
 
 
 def product_qr(mats: list[np.ndarray]) -> np.ndarray:

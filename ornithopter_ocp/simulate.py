@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .codegen import compile_function
 from .dynamics import Model
 from .tail_schedule import TailSchedule
 
@@ -25,10 +24,17 @@ __all__ = ["SimulationResult", "rk4_step_function", "rk4_horizon_function", "sim
 
 
 def _rhs_of(model: Model, compiled: bool) -> tuple[ca.Function, str]:
+    """The right-hand side (t, x, u, p) -> xdot: the model's compiled ``flow`` (shared by every problem of
+    the model) or the SX ``rhs`` run by the CasADi VM."""
     if not compiled:
         return model.rhs, "casadi-vm"
-    c = compile_function(model.rhs)
-    return c.function, ("compiled" if c.compiled else "casadi-vm") + f" ({c.message})"
+    c = model.compiled_flow()
+    if not c.compiled:
+        return model.rhs, f"casadi-vm ({c.message})"
+    t, x, u, p = (ca.MX.sym(n, *s) for n, s in (("t", (1, 1)), ("x", (model.nx, 1)), ("u", (1, 1)),
+                                                  ("p", (len(model.param_names), 1))))
+    fn = ca.Function("rhs_compiled", [t, x, u, p], [c.function(t, x, u, p)[0]], ["t", "x", "u", "p"], ["xdot"])
+    return fn, f"compiled ({c.message})"
 
 
 def rk4_step_function(model: Model, steps_per_period: int, *, compiled: bool = True) -> ca.Function:

@@ -1,4 +1,9 @@
-"""IPOPT: default options, status mapping and diagnostics. The one place that calls ``nlpsol``."""
+"""IPOPT defaults, status mapping and diagnostics (the one place that calls ``nlpsol``), and the
+exception every solver failure derives from.
+
+A failure raises a subclass of :class:`SolverError` that carries the solver status, the iterations,
+the worst residual of each equation group, the (unsuccessful) result and advice on what to try.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +13,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-__all__ = ["IPOPT_DEFAULTS", "SolverError", "NlpSolution", "NlpSolver"]
+from .interrupts import interruptible
+
+__all__ = ["IPOPT_DEFAULTS", "SolverError", "VerificationError", "NlpSolution", "NlpSolver", "group_residuals"]
 
 #: IPOPT options used by every problem (set once here)
 IPOPT_DEFAULTS = {
@@ -29,29 +36,59 @@ _SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 
 
 class SolverError(RuntimeError):
-    """IPOPT did not converge.
+    """A solver did not produce a verified result.
 
     Attributes
     ----------
+    problem : str
+        What was being solved.
     status : str
-        IPOPT's return status (e.g. ``Infeasible_Problem_Detected``).
+        The solver's return status (e.g. ``Infeasible_Problem_Detected``), or the failed check.
     iterations : int
     residuals : dict
-        Worst constraint violation per constraint group: name -> (max |violation|, index in group).
+        Worst residual per equation group: name -> max |residual| (a float, or a ``(value, index)``
+        pair as IPOPT's diagnostics give it).
     result : object or None
         The problem's result object with ``success=False`` (for inspection).
+    advice : str
+        What to try.
     """
 
     def __init__(self, problem: str, status: str, iterations: int, residuals: dict, result=None, hint: str = ""):
+        self.problem = problem
         self.status = status
         self.iterations = iterations
         self.residuals = residuals
         self.result = result
-        worst = ", ".join(f"{k} {v[0]:.3g} (#{v[1]})" for k, v in sorted(residuals.items(), key=lambda kv: -kv[1][0]))
-        msg = f"{problem}: IPOPT returned {status} after {iterations} iterations; worst residuals: {worst}"
+        self.advice = hint
+
+        def val(v):
+            return v[0] if isinstance(v, (tuple, list)) else v
+
+        def where(v):
+            return f" (#{v[1]})" if isinstance(v, (tuple, list)) else ""
+
+        worst = ", ".join(f"{k} {val(v):.3g}{where(v)}"
+                          for k, v in sorted(residuals.items(), key=lambda kv: -float(val(kv[1]))))
+        msg = f"{problem}: {status} after {iterations} iterations"
+        if worst:
+            msg += f"; worst residuals: {worst}"
         if hint:
             msg += f". {hint}"
         super().__init__(msg)
+
+
+class VerificationError(SolverError):
+    """The solver converged but an independent check (periodicity, mesh change, method agreement) failed."""
+
+
+def group_residuals(g: np.ndarray, groups: dict[str, slice], lbg=None, ubg=None) -> dict[str, float]:
+    """Worst violation per equation group: name -> max violation (equalities when no bounds are given)."""
+    g = np.asarray(g, dtype=float).ravel()
+    lo = np.zeros_like(g) if lbg is None else np.broadcast_to(np.asarray(lbg, float), g.shape)
+    hi = np.zeros_like(g) if ubg is None else np.broadcast_to(np.asarray(ubg, float), g.shape)
+    viol = np.maximum(np.maximum(lo - g, g - hi), 0.0)
+    return {name: float(viol[sl].max()) for name, sl in groups.items() if viol[sl].size}
 
 
 @dataclass
@@ -83,7 +120,7 @@ class NlpSolver:
     options : dict, optional
         IPOPT options over :data:`IPOPT_DEFAULTS`.
     nlpsol_options : dict, optional
-        CasADi ``nlpsol`` options (for example a user ``hess_lag``).
+        CasADi ``nlpsol`` options (for example a user ``hess_lag`` or an ``iteration_callback``).
     """
 
     def __init__(self, name: str, nlp: dict, groups: dict[str, slice], options: dict | None = None,
@@ -107,15 +144,16 @@ class NlpSolver:
                 out[name] = (float(v[i]), i)
         return out
 
-    def solve(self, *, x0, p, lbx, ubx, lbg, ubg, lam_x0=None, lam_g0=None, options_note: str = "") -> NlpSolution:
-        """Solve; never raises on IPOPT failure (callers decide)."""
+    def solve(self, *, x0, p, lbx, ubx, lbg, ubg, lam_x0=None, lam_g0=None) -> NlpSolution:
+        """Solve; never raises on IPOPT failure (callers decide), but re-raises a Ctrl-C."""
         args = dict(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         if lam_x0 is not None:
             args["lam_x0"] = lam_x0
         if lam_g0 is not None:
             args["lam_g0"] = lam_g0
         t0 = time.perf_counter()
-        sol = self.solver(**args)
+        with interruptible():
+            sol = self.solver(**args)
         dt = time.perf_counter() - t0
         st = self.solver.stats()
         g = np.array(sol["g"]).ravel()

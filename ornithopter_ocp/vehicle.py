@@ -8,11 +8,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
+
+from .vehicle_schema import (DEFAULT_LIMITS, LIMIT_KEYS, LIMITED_KEYS, SCHEMA, ConfigError, expectation,
+                             parse_limits, validate_value)
 
 __all__ = [
     "ConfigError",
@@ -22,131 +27,17 @@ __all__ = [
     "Air",
     "AeroSettings",
     "Flapping",
+    "Limits",
     "Vehicle",
     "load_vehicle",
     "default_config_path",
+    "vehicle_from_dict",
+    "write_values",
+    "validate_value",
 ]
 
-
-class ConfigError(ValueError):
-    """A configuration file or value is invalid; the message names file, key, value and expectation."""
-
-
-# --- schema: section -> key -> (python type, check) -------------------------------------------
-# checks: "positive" (> 0), "nonneg" (>= 0), "finite", ("range", lo, hi) inclusive, "count" (int >= 1)
-_SCHEMA: dict[str, dict[str, tuple[type, Any]]] = {
-    "vehicle": {"total_mass_kg": (float, "positive")},
-    "wing": {
-        "span_m": (float, "positive"),
-        "aspect_ratio": (float, "positive"),
-        "root_x_m": (float, "finite"),
-        "mass_kg": (float, "positive"),
-        "mass_centre_span_fraction": (float, ("range", 0.0, 1.0)),
-        "mass_centre_chord_fraction": (float, ("range", 0.0, 1.0)),
-        "incidence_deg": (float, ("range", -30.0, 30.0)),
-    },
-    "tail": {
-        "span_m": (float, "positive"),
-        "chord_m": (float, "positive"),
-        "hinge_x_m": (float, "finite"),
-        "hinge_z_m": (float, "finite"),
-        "mass_kg": (float, "positive"),
-        "downwash_gradient": (float, ("range", 0.0, 1.0)),
-    },
-    "body": {
-        "length_m": (float, "positive"),
-        "mass_kg": (float, "positive"),
-        "radius_of_gyration_m": (float, "positive"),
-        "mass_centre_x_m": (float, ("range", -0.08, 0.0)),
-        "mass_centre_z_m": (float, "finite"),
-        "drag_area_m2": (float, "nonneg"),
-        "drag_coefficient": (float, "nonneg"),
-    },
-    "air": {
-        "density_kg_m3": (float, "positive"),
-        "kinematic_viscosity_m2_s": (float, "positive"),
-        "gravity_m_s2": (float, "nonneg"),
-    },
-    "aero": {
-        "strips": (int, "count"),
-        "zero_lift_angle_deg": (float, ("range", -20.0, 20.0)),
-        "leading_edge_suction_efficiency": (float, ("range", 0.0, 1.0)),
-        "stall_angle_deg": (float, ("range", 1.0, 60.0)),
-        "cross_flow_drag_coefficient": (float, "positive"),
-        "normal_force_coefficient_90": (float, "positive"),
-        "moment_coefficient_ac": (float, "finite"),
-        "stall_blend_width_deg": (float, ("range", 0.01, 20.0)),
-        "dynamic_stall_coefficient": (float, "nonneg"),
-    },
-    "flapping": {
-        "frequency_hz": (float, "nonneg"),
-        "amplitude_deg": (float, ("range", 0.0, 89.0)),
-        "twist_amplitude_deg": (float, ("range", 0.0, 89.0)),
-        "twist_phase_deg": (float, ("range", 0.0, 360.0)),
-        "axis_angle_deg": (float, ("range", -90.0, 90.0)),
-    },
-}
-
-_EXPECT = {
-    "positive": "a finite number > 0",
-    "nonneg": "a finite number >= 0",
-    "finite": "a finite number",
-    "count": "an integer >= 1",
-}
-
-
-def _expectation(check: Any) -> str:
-    if isinstance(check, tuple):
-        return f"a number in [{check[1]:g}, {check[2]:g}]"
-    return _EXPECT[check]
-
-
-def validate_value(where: str, key: str, value: Any, typ: type, check: Any) -> float | int:
-    """Check one value against its type and range; raise :class:`ConfigError` naming it.
-
-    Parameters
-    ----------
-    where : str
-        Where the value came from (file and section), used in the message.
-    key : str
-        Key name.
-    value : Any
-        The raw value.
-    typ : type
-        ``float`` or ``int``.
-    check : str or tuple
-        ``"positive"``, ``"nonneg"``, ``"finite"``, ``"count"`` or ``("range", lo, hi)``.
-
-    Returns
-    -------
-    float or int
-        The value converted to ``typ``.
-    """
-    expected = _expectation(check)
-    bad_type = isinstance(value, bool) or not isinstance(value, (int, float))
-    if typ is int and not bad_type and not isinstance(value, int):
-        bad_type = True
-    if bad_type:
-        raise ConfigError(f"{where}: key '{key}' = {value!r} ({type(value).__name__}); expected {expected}")
-    try:
-        finite = math.isfinite(value)
-    except OverflowError:  # TOML integers are unbounded
-        finite = False
-    if not finite:
-        raise ConfigError(f"{where}: key '{key}' = {value!r}; expected {expected}")
-    ok = {
-        "positive": lambda v: v > 0,
-        "nonneg": lambda v: v >= 0,
-        "finite": lambda v: True,
-        "count": lambda v: v >= 1,
-    }
-    if isinstance(check, tuple):
-        good = check[1] <= value <= check[2]
-    else:
-        good = ok[check](value)
-    if not good:
-        raise ConfigError(f"{where}: key '{key}' = {value!r}; expected {expected}")
-    return typ(value)
+#: the largest vehicle file read [bytes]
+MAX_FILE_BYTES = 1 << 20
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -247,9 +138,24 @@ class Flapping:
     axis_angle: float  #: theta_a [rad] (used by the frozen-stream wing evaluations)
 
 
+@dataclass(frozen=True)
+class Limits:
+    """Bounds of the model quantities a solver may vary (SI, radians): name -> (low, high)."""
+
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+    def of(self, name: str) -> tuple[float, float]:
+        """Bounds of ``name`` (unbounded when the vehicle gives none)."""
+        return tuple(self.bounds.get(name, (-math.inf, math.inf)))
+
+    def to_json(self) -> dict:
+        """name -> [low, high]."""
+        return {k: list(v) for k, v in self.bounds.items()}
+
+
 @dataclass(frozen=True, kw_only=True)
 class Vehicle:
-    """The whole vehicle: geometry, masses, air, aerodynamic settings and default kinematics."""
+    """The whole vehicle: geometry, masses, air, aerodynamic settings, default kinematics and limits."""
 
     wing: Wing
     tail: Tail
@@ -257,6 +163,7 @@ class Vehicle:
     air: Air
     aero: AeroSettings
     flapping: Flapping
+    limits: Limits = field(default_factory=Limits)
     source: str = field(default="<memory>", compare=False)
 
     @property
@@ -310,24 +217,23 @@ def default_config_path() -> Path:
     return Path(str(resources.files("ornithopter_ocp") / "data" / "cybird_p1.toml"))
 
 
-def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle:
-    """Validate a nested mapping (as read from TOML) and build a :class:`Vehicle`.
+def _limit_bounds(values: dict, file_bounds: dict) -> dict[str, tuple[float, float]]:
+    """Model bounds (SI) from the file's [limits], with defaults for the ones it leaves out."""
+    fl = values["flapping"]
+    defaults = dict(DEFAULT_LIMITS)
+    defaults["frequency_hz"] = (0.25 * fl["frequency"], 4.0 * fl["frequency"])
+    length = values["body"]["length"]
+    defaults["mass_centre_x_m"] = (-length, length)
+    out = {}
+    for key, (name, degrees) in LIMIT_KEYS.items():
+        lo, hi = file_bounds.get(key, defaults[key])
+        out[name] = (math.radians(lo), math.radians(hi)) if degrees else (lo, hi)
+    return out
 
-    Raises
-    ------
-    ConfigError
-        On an unknown or missing section or key, a wrong type, a non-finite value or a value
-        outside its range; the message names the source, the key, the value and the expectation.
-    """
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: expected a table of sections, got {type(data).__name__}")
-    for section in data:
-        if section not in _SCHEMA:
-            raise ConfigError(
-                f"{source}: unknown section [{section}]; expected one of {sorted(_SCHEMA)}"
-            )
+
+def _read_sections(data: dict[str, Any], source: str, plausible: dict) -> dict[str, dict[str, Any]]:
     values: dict[str, dict[str, Any]] = {}
-    for section, keys in _SCHEMA.items():
+    for section, keys in SCHEMA.items():
         if section not in data:
             raise ConfigError(f"{source}: missing section [{section}]")
         table = data[section]
@@ -336,23 +242,49 @@ def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle
         for key in table:
             if key not in keys:
                 raise ConfigError(
-                    f"{source}: unknown key '{section}.{key}' = {table[key]!r}; "
-                    f"expected one of {sorted(keys)}"
+                    f"{source}: unknown key '{section}.{key}' = {table[key]!r}; expected one of {sorted(keys)}"
                 )
         out = {}
-        for key, (typ, check) in keys.items():
+        for key, (typ, check, plaus) in keys.items():
             if key not in table:
-                raise ConfigError(
-                    f"{source}: missing key '{section}.{key}'; expected {_expectation(check)}"
-                )
-            v = validate_value(f"{source}", f"{section}.{key}", table[key], typ, check)
-            if key.endswith("_deg"):
-                v = math.radians(v)
-            out[_field_name(key)] = v
+                raise ConfigError(f"{source}: missing key '{section}.{key}'; expected {expectation(check)}")
+            name = f"{section}.{key}"
+            v = validate_value(f"{source}", name, table[key], typ, check, plausible.get(name, plaus))
+            out[key] = v
         values[section] = out
+    return values
 
+
+def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle:
+    """Validate a nested mapping (as read from TOML) and build a :class:`Vehicle`.
+
+    Raises
+    ------
+    ConfigError
+        On an unknown or missing section or key, a wrong type, a non-finite value, a value outside its
+        range or its plausible range, or a stored value outside its [limits] bound; the message names
+        the source, the key, the value and the expectation.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a table of sections, got {type(data).__name__}")
+    for section in data:
+        if section not in SCHEMA and section != "limits":
+            raise ConfigError(
+                f"{source}: unknown section [{section}]; expected one of {sorted([*SCHEMA, 'limits'])}"
+            )
+    file_bounds, plausible = parse_limits(source, data.get("limits"))
+    raw = _read_sections(data, source, plausible)
+    for name, limit_key in LIMITED_KEYS.items():
+        section, key = name.split(".")
+        lo, hi = file_bounds.get(limit_key, DEFAULT_LIMITS.get(limit_key, (-math.inf, math.inf)))
+        v = raw[section][key]
+        if not lo <= v <= hi:
+            raise ConfigError(f"{source}: key '{name}' = {v!r}; expected a number in [{lo:g}, {hi:g}] "
+                              f"(its bound limits.{limit_key})")
+    values = {section: {_field_name(k): (math.radians(v) if k.endswith("_deg") else v) for k, v in table.items()}
+              for section, table in raw.items()}
     sections = {name: cls(**values[name]) for name, cls in _SECTION_CLASSES.items()}
-    vehicle = Vehicle(**sections, source=source)
+    vehicle = Vehicle(**sections, limits=Limits(_limit_bounds(values, file_bounds)), source=source)
     total = values["vehicle"]["total_mass"]
     if abs(vehicle.mass - total) > 1e-9 * max(1.0, total):
         raise ConfigError(
@@ -360,6 +292,28 @@ def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle
             f"(body + 2 wings + tail = {vehicle.mass!r} kg); expected them to agree"
         )
     return vehicle
+
+
+def _read_config_text(p: Path) -> str:
+    """The text of a regular UTF-8 file of at most :data:`MAX_FILE_BYTES` (a FIFO or device is refused
+    before it is opened)."""
+    try:
+        st = os.stat(p)
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the vehicle file ({exc.strerror})") from exc
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise ConfigError(f"{p}: cannot read the vehicle file ({kind}); expected a TOML file")
+    if st.st_size > MAX_FILE_BYTES:
+        raise ConfigError(f"{p}: {st.st_size} bytes; expected a vehicle file of at most {MAX_FILE_BYTES} bytes")
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the vehicle file ({exc.strerror})") from exc
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not UTF-8 text (byte {exc.start}); expected a UTF-8 TOML file") from exc
 
 
 def load_vehicle(path: str | Path | None = None) -> Vehicle:
@@ -381,10 +335,9 @@ def load_vehicle(path: str | Path | None = None) -> Vehicle:
         :func:`vehicle_from_dict`).
     """
     p = Path(path) if path is not None else default_config_path()
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the vehicle file ({exc.strerror})") from exc
+    if str(path) == "":
+        raise ConfigError("'': expected the path of a vehicle TOML file")
+    text = _read_config_text(p)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 
 from ornithopter_ocp import cli
 from ornithopter_ocp.vehicle import ConfigError, default_config_path, load_vehicle, vehicle_from_dict
+from ornithopter_ocp.vehicle_schema import SCHEMA
 
 SHIPPED = default_config_path()
 PROBLEM_FILE = Path(__file__).resolve().parents[1] / "problems" / "cybird_p1.toml"
@@ -408,9 +409,11 @@ def test_non_positive_length_mass_or_property_is_rejected(where, value):
 
 @settings(max_examples=60, deadline=None)
 @given(st.sampled_from([k for k in POSITIVE_KEYS if k != ("vehicle", "total_mass_kg")]),
-       st.floats(min_value=1e-6, max_value=1e3))
-def test_any_positive_length_mass_or_property_is_accepted_unchanged(where, value):
+       st.floats(min_value=0.0, max_value=1.0))
+def test_any_plausible_length_mass_or_property_is_accepted_unchanged(where, frac):
     section, key = where
+    lo, hi = SCHEMA[section][key][2]
+    value = lo + frac * (hi - lo)
     data = shipped_dict()
     data[section][key] = value
     if (section, key) in _PART_MASSES:
@@ -419,6 +422,31 @@ def test_any_positive_length_mass_or_property_is_accepted_unchanged(where, value
     field = re.sub(r"(_kg_m3|_m2_s|_kg|_m)$", "", key)
     assert getattr(getattr(v, section), field) == value
     assert v.mass == pytest.approx(data["vehicle"]["total_mass_kg"], abs=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from([k for k in POSITIVE_KEYS if k != ("vehicle", "total_mass_kg")]),
+       st.floats(min_value=1.001, max_value=1e6), st.booleans())
+def test_implausible_value_is_rejected_unless_its_range_is_widened_in_limits(where, factor, above):
+    """A 100 m span or a 1e-9 kg wing is a unit slip until the file says otherwise in [limits]."""
+    section, key = where
+    lo, hi = SCHEMA[section][key][2]
+    value = hi * factor if above else lo / factor
+    data = shipped_dict()
+    data[section][key] = value
+    if (section, key) in _PART_MASSES:
+        _with_consistent_total(data)
+        total_range = SCHEMA["vehicle"]["total_mass_kg"][2]
+        data.setdefault("limits", {})["vehicle.total_mass_kg"] = [min(total_range[0], value / 2),
+                                                                  max(total_range[1], 3 * value)]
+    with pytest.raises(ConfigError) as info:
+        vehicle_from_dict(data, source="odd.toml")
+    msg = str(info.value)
+    assert f"'{section}.{key}'" in msg and "plausible range" in msg and "[limits]" in msg
+    data["limits"][f"{section}.{key}"] = [min(lo, value) / 2, max(hi, value) * 2]
+    v = vehicle_from_dict(data, source="odd.toml")
+    field = re.sub(r"(_kg_m3|_m2_s|_kg|_m)$", "", key)
+    assert getattr(getattr(v, section), field) == value
 
 
 @settings(max_examples=80, deadline=None)

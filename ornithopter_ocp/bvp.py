@@ -1,0 +1,432 @@
+"""Periodic boundary-value problems of any ODE by collocation: the engine under every orbit and trim.
+
+A :class:`PeriodicSystem` is an ODE ``x' = f(t, x, p)`` with optional outputs ``y(t, x, p)`` and a
+:class:`~ornithopter_ocp.model.ModelDescription` (names, cyclic states, where the period comes from).
+A :class:`PeriodicBVP` transcribes one period on a :class:`~ornithopter_ocp.collocation.Mesh`:
+
+* unknowns: the states at every node, the free parameters (by name), the period if it is free;
+* equations, in named groups: ``collocation`` defects, ``continuity``, ``periodicity`` of the
+  non-cyclic states, ``start`` values of the cyclic states, one row per ``targets`` entry (the cycle
+  mean of a named output, computed by appended quadrature states so that each target is a sparse
+  end-point condition), a ``phase`` condition when the period is free (the integral phase condition
+  against a reference orbit) and an optional pseudo-arclength ``arclength`` equation.
+
+Square problems (as many free parameters as targets) are solved by Newton's method with the exact
+sparse Jacobian (:class:`~ornithopter_ocp.newton.SparseNewton`); others minimise the cycle mean of a
+named output with IPOPT. Nothing here knows about ornithopters.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .collocation import Mesh, Transcription, coefficients, interpolate_nodes
+from .model import ModelDescription
+from .newton import SparseNewton
+from .solver import NlpSolver
+
+__all__ = ["PeriodicSystem", "PeriodicBVP", "BvpSolution", "NodeGuess"]
+
+
+@dataclass(frozen=True)
+class PeriodicSystem:
+    """An ODE prepared for periodic problems.
+
+    Parameters
+    ----------
+    flow : casadi.Function
+        ``flow(t, x, p) -> (xdot, y)`` (y may be empty). SX Functions are inlined into expanded SX
+        problems; others (a compiled library) are called from MX problems.
+    description : ModelDescription
+        States, parameters (here: everything held constant over the orbit), outputs (the entries of
+        y), cyclic states and the period.
+    name : str
+    expandable : bool
+        Whether ``flow`` is an SX Function that may be inlined.
+    twin : casadi.Function, optional
+        An SX copy of ``flow`` (same inputs and outputs) for computations that need derivatives of its
+        Jacobian (CVODES forward sensitivities, exact Hessians) when ``flow`` is a compiled library.
+    """
+
+    flow: ca.Function
+    description: ModelDescription
+    name: str = "system"
+    expandable: bool = True
+    twin: ca.Function | None = None
+
+    def __post_init__(self) -> None:
+        f, d = self.flow, self.description
+        if f.n_in() != 3:
+            raise ValueError(f"flow {f.name()!r} has {f.n_in()} inputs; expected flow(t, x, p)")
+        if f.size1_in(0) != 1 or f.size1_in(1) != len(d.states) or f.size1_in(2) != len(d.params):
+            raise ValueError(f"flow {f.name()!r} takes (t[{f.size1_in(0)}], x[{f.size1_in(1)}], p[{f.size1_in(2)}]); "
+                             f"expected t[1], x[{len(d.states)}] (states {list(d.state_names)}), "
+                             f"p[{len(d.params)}] (parameters {list(d.param_names)})")
+        if f.size1_out(0) != len(d.states):
+            raise ValueError(f"flow {f.name()!r} returns xdot[{f.size1_out(0)}]; expected {len(d.states)}")
+        ny = f.size1_out(1) if f.n_out() > 1 else 0
+        if ny != len(d.outputs):
+            raise ValueError(f"flow {f.name()!r} returns y[{ny}]; expected {len(d.outputs)} outputs "
+                             f"{list(d.output_names)}")
+
+    @property
+    def nx(self) -> int:
+        """Number of states."""
+        return len(self.description.states)
+
+    def period(self, p) -> float | None:
+        """The period [s] at parameters p (None when free)."""
+        return self.description.period.period_of(self.description.param_names, p)
+
+    @property
+    def differentiable(self) -> "PeriodicSystem":
+        """A system whose flow has derivatives of every order (the SX twin of a compiled system)."""
+        if self.expandable or self.twin is None:
+            return self
+        return PeriodicSystem(flow=self.twin, description=self.description, name=self.name, expandable=True)
+
+    def evaluate(self, t, x, p):
+        """``(xdot, y)`` (y an empty vector when the system has no outputs)."""
+        out = self.flow(t, x, p)
+        if self.flow.n_out() == 1:
+            return out, None
+        return out[0], out[1]
+
+
+@dataclass
+class NodeGuess:
+    """A starting orbit: states at normalised times ``s`` in [0, 1], parameters and the period."""
+
+    s: np.ndarray
+    X: np.ndarray  #: nx x len(s)
+    p: np.ndarray  #: all parameters
+    period: float
+    mesh: Mesh | None = None  #: set when X holds the nodes of a collocation solution on this mesh
+    z: np.ndarray | None = None  #: the decision vector when the mesh and problem layout match
+
+
+@dataclass
+class BvpSolution:
+    """One solve of a :class:`PeriodicBVP`."""
+
+    z: np.ndarray
+    converged: bool
+    status: str
+    method: str
+    iterations: int
+    solve_time_s: float
+    residuals: dict
+    s: np.ndarray
+    X: np.ndarray  #: nx x points (the ODE states, quadratures removed)
+    p: np.ndarray  #: every parameter, free ones at their solved values
+    period: float
+    means: dict  #: cycle means of the quadrature outputs
+    lu: object = field(default=None, repr=False)
+
+
+class PeriodicBVP:
+    """Collocation of one period of a :class:`PeriodicSystem` with free parameters and targets.
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+    mesh : Mesh
+    free : sequence of str
+        Parameters solved for.
+    targets : sequence of str
+        ``"mean_<output>"`` names; each adds one equation ``mean(y) = value``.
+    objective : str, optional
+        ``"mean_<output>"`` minimised when there are more free parameters than targets.
+    arclength : bool
+        Add a pseudo-arclength equation (for continuation; makes one more free parameter square).
+    ipopt_options : dict, optional
+    """
+
+    def __init__(self, system: PeriodicSystem, mesh: Mesh, *, free=(), targets=(), objective: str | None = None,
+                 arclength: bool = False, ipopt_options: dict | None = None):
+        t_build = time.perf_counter()
+        desc = system.description
+        self.system, self.mesh = system, mesh
+        self.free, self.targets = tuple(free), tuple(targets)
+        self.objective = objective
+        self.arclength = bool(arclength)
+        self._check_names(desc)
+        self.free_period = desc.period.kind == "free"
+        n_eq_extra = len(self.targets) + (1 if self.arclength else 0)
+        self.square = len(self.free) == n_eq_extra
+        if len(self.free) < n_eq_extra:
+            raise ValueError(f"{len(self.free)} free parameters {list(self.free)} for {len(self.targets)} targets "
+                             f"{list(self.targets)}{' and the arclength equation' if self.arclength else ''}; "
+                             "expected at least as many free parameters as targets")
+        if not self.square and objective is None:
+            raise ValueError(f"{len(self.free)} free parameters {list(self.free)} for {n_eq_extra} equations: "
+                             "give an objective ('mean_<output>') to choose among the solutions")
+        quad = [t[len("mean_"):] for t in self.targets]
+        if objective is not None and objective[len("mean_"):] not in quad:
+            quad.append(objective[len("mean_"):])
+        self.quad_outputs = tuple(quad)
+        self._build(ipopt_options)
+        self.build_time_s = time.perf_counter() - t_build
+
+    # ------------------------------------------------------------------ construction
+    def _check_names(self, desc: ModelDescription) -> None:
+        for f in self.free:
+            if f not in desc.param_names:
+                raise ValueError(f"free = {f!r}; expected names among the parameters {list(desc.param_names)}")
+        for g in list(self.targets) + ([self.objective] if self.objective else []):
+            if not g.startswith("mean_") or g[len("mean_"):] not in desc.output_names:
+                raise ValueError(f"target = {g!r}; expected 'mean_<output>' with an output among "
+                                 f"{list(desc.output_names)}")
+        if len(set(self.free)) != len(self.free) or len(set(self.targets)) != len(self.targets):
+            raise ValueError(f"free = {self.free}, targets = {self.targets}; expected no repeated names")
+
+    def _build(self, ipopt_options) -> None:
+        sysm, desc, mesh = self.system, self.system.description, self.mesh
+        nx, npar = sysm.nx, len(desc.params)
+        nq = len(self.quad_outputs)
+        self.nx, self.nq, self.nxa = nx, nq, nx + nq
+        sym = ca.SX.sym if sysm.expandable else ca.MX.sym
+        self._sym = sym
+        q_idx = [desc.index("outputs", n) for n in self.quad_outputs]
+        period = desc.period
+        n_tr = npar + (1 if self.free_period else 0)  # transcription parameters: p (and T)
+
+        def horizon(ptr):
+            if period.kind == "fixed":
+                return period.value
+            if period.kind == "free":
+                return ptr[npar]
+            v = ptr[desc.index("params", period.parameter)]
+            return 1.0 / v if period.inverse else v
+
+        s_, xa, ptr = sym("s"), sym("x", nx + nq), sym("p", n_tr)
+        T_expr = horizon(ptr)
+        xdot, y = sysm.evaluate(s_ * T_expr, xa[:nx], ptr[:npar])
+        rhs = ca.vertcat(xdot, *[y[i] for i in q_idx]) if nq else xdot
+        ode = ca.Function("periodic_ode", [s_, xa, ptr], [rhs], ["s", "x", "p"], ["xdot"])
+        tr = Transcription(ode, intervals=mesh.intervals, degree=mesh.degree, scheme=mesh.scheme, horizon=horizon,
+                           symbolic="SX" if sysm.expandable else "MX", time_input="normalized")
+        self.transcription = tr
+
+        z_free = sym("z_free", len(self.free))
+        z_T = sym("period", 1 if self.free_period else 0)
+        par_p = sym("p_fixed", npar)
+        par_target = sym("target", len(self.targets))
+        cyc = desc.indices("states", desc.cyclic)
+        per = desc.indices("states", desc.periodic_states)
+        par_start = sym("start", len(cyc))
+        p_eff = ca.vertcat(*[z_free[self.free.index(n)] if n in self.free else par_p[i]
+                             for i, n in enumerate(desc.param_names)]) if npar else par_p
+        ptr_eff = ca.vertcat(p_eff, z_T) if self.free_period else p_eff
+        period_expr = horizon(ptr_eff)
+        means = (tr.x_end[nx:] - tr.x_start[nx:]) / period_expr
+        parts = [("collocation", tr.defects), ("continuity", tr.continuity),
+                 ("periodicity", tr.x_end[per] - tr.x_start[per]),
+                 ("start", ca.vertcat(tr.x_start[cyc] - par_start, tr.x_start[nx:]))]
+        if self.targets:
+            parts.append(("targets", ca.vertcat(*[means[self.quad_outputs.index(t[5:])] - par_target[i]
+                                                  for i, t in enumerate(self.targets)])))
+        extra_par = []
+        z = ca.vertcat(tr.w, z_free, z_T)
+        # the phase and arclength rows are linear in z with dense rows: their Jacobian rows are known
+        # (the row parameters themselves) and are appended, not differentiated (a dense row would make
+        # the sparse Jacobian's colouring need one direction per unknown)
+        linear = []
+        if self.free_period:
+            c_phase = sym("phase_row", tr.w.numel())
+            b_phase = sym("phase_rhs")
+            row = ca.vertcat(c_phase, ca.DM.zeros(z.numel() - tr.w.numel(), 1))
+            linear.append(("phase", ca.dot(c_phase, tr.w) - b_phase, row))
+            extra_par += [c_phase, b_phase]
+        if self.arclength:
+            tangent = sym("tangent", z.numel())
+            z_prev = sym("z_prev", z.numel())
+            step = sym("step")
+            linear.append(("arclength", ca.dot(tangent, z - z_prev) - step, tangent))
+            extra_par += [tangent, z_prev, step]
+        self.groups, off = {}, 0
+        for name, expr in parts + [(n, e) for n, e, _ in linear]:
+            self.groups[name] = slice(off, off + expr.numel())
+            off += expr.numel()
+        g_sparse = ca.vertcat(*[e for _, e in parts])
+        par = ca.vertcat(par_p, par_target, par_start, *extra_par)
+        g_sparse, means = ca.substitute([g_sparse, means], [tr.p], [ptr_eff])
+        g = ca.vertcat(g_sparse, *[e for _, e, _ in linear])
+        self.nz, self.nw, self.ng, self.npar = z.numel(), tr.w.numel(), g.numel(), par.numel()
+        self._layout = {"p": npar, "targets": len(self.targets), "start": len(cyc)}
+        self._means = ca.Function("cycle_means", [z, par], [means, p_eff, period_expr], ["z", "par"],
+                                  ["means", "p", "period"])
+        self.residual = ca.Function("bvp_residual", [z, par], [g], ["z", "par"], ["g"])
+        self._nlp = {"x": z, "p": par, "g": g}
+        self._ipopt_options = dict(ipopt_options or {})
+        self._nlp_solver = None
+        if self.square:
+            J = ca.vertcat(ca.jacobian(g_sparse, z), *[r.T for _, _, r in linear])
+            jac = ca.Function("bvp_jacobian", [z, par], [g, J], ["z", "par"], ["g", "jac_g_z"])
+            self.newton = SparseNewton(self.residual, jac)
+            self._nlp["f"] = 0.0 * g[0]
+        else:
+            self._nlp["f"] = means[self.quad_outputs.index(self.objective[5:])]
+            self.newton = None
+        self._cyc, self._per = cyc, per
+
+    @property
+    def nlp_solver(self) -> NlpSolver:
+        """IPOPT on the same equations (built on first use): the solver of problems with an objective, and
+        the fallback of square problems whose Newton iteration does not converge from the start."""
+        if self._nlp_solver is None:
+            opts = {} if self.system.expandable else {"hessian_approximation": "limited-memory"}
+            if self.square:
+                opts.update({"hessian_approximation": "limited-memory", "max_iter": 300})
+            opts.update(self._ipopt_options)
+            self._nlp_solver = NlpSolver(f"bvp_{self.system.name}", self._nlp, self.groups, opts)
+        return self._nlp_solver
+
+    # ------------------------------------------------------------------ layout
+    def bounds(self, p=None) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds of the unknowns from the description (states at every node, free parameters, period)."""
+        desc = self.system.description
+        lo = np.full(self.nz, -np.inf)
+        hi = np.full(self.nz, np.inf)
+        for i, v in enumerate(desc.states):
+            lo[i:self.nw:self.nxa], hi[i:self.nw:self.nxa] = v.lower, v.upper
+        for j, n in enumerate(self.free):
+            v = desc.params[desc.index("params", n)]
+            lo[self.nw + j], hi[self.nw + j] = v.lower, v.upper
+        if self.free_period:
+            lo[-1] = 1e-9
+        return lo, hi
+
+    def par_vector(self, p, targets=(), start=None, *, phase=None, arclength=None) -> np.ndarray:
+        """The parameter vector of the equations.
+
+        Parameters
+        ----------
+        p : array_like
+            Every parameter (free ones: ignored, their values come from the unknowns).
+        targets : sequence of float
+            One value per target.
+        start : array_like, optional
+            Start values of the cyclic states (zeros by default).
+        phase : (row, rhs), optional
+            The phase condition (free period only); see :meth:`phase_condition`.
+        arclength : (tangent, z_prev, step), optional
+            The pseudo-arclength equation.
+        """
+        desc = self.system.description
+        p = np.asarray(p, dtype=float).ravel()
+        tv = np.asarray(targets, dtype=float).ravel()
+        if p.size != len(desc.params):
+            raise ValueError(f"p has {p.size} values; expected {len(desc.params)} ({list(desc.param_names)})")
+        if tv.size != len(self.targets):
+            raise ValueError(f"target values {tv.tolist()}; expected {len(self.targets)} for {list(self.targets)}")
+        st = np.zeros(len(self._cyc)) if start is None else np.asarray(start, dtype=float).ravel()
+        parts = [p, tv, st]
+        if self.free_period:
+            if phase is None:
+                raise ValueError("a free-period problem needs a phase condition (see phase_condition)")
+            parts += [np.asarray(phase[0], float).ravel(), [float(phase[1])]]
+        if self.arclength:
+            if arclength is None:
+                raise ValueError("an arclength problem needs (tangent, z_prev, step)")
+            parts += [np.asarray(arclength[0], float).ravel(), np.asarray(arclength[1], float).ravel(),
+                      [float(arclength[2])]]
+        return np.concatenate(parts)
+
+    def phase_condition(self, w_ref: np.ndarray) -> tuple[np.ndarray, float]:
+        """Integral phase condition ``int <x(s), x_ref'(s)> ds = int <x_ref, x_ref'> ds`` against a
+        reference on this mesh (its node vector ``w_ref``); returns ``(row, rhs)`` for :meth:`par_vector`."""
+        mesh, nxa, nx = self.mesh, self.nxa, self.nx
+        Xr = np.asarray(w_ref, float).reshape(mesh.points, nxa).T[:nx]
+        cf = coefficients(mesh.degree, mesh.scheme)
+        d = mesh.degree
+        weights = mesh.quadrature_weights()
+        row = np.zeros((mesh.points, nxa))
+        for k in range(mesh.intervals):
+            base = k * (d + 1)
+            Xk = Xr[:, base:base + d + 1]
+            deriv = Xk @ cf.C[:, 1:] * mesh.intervals  # d x/ds at the collocation points
+            for r in range(d):
+                row[base + r + 1, :nx] += weights[k * d + r] * deriv[:, r]
+        row = row.ravel()
+        return row, float(row @ np.asarray(w_ref, float))
+
+    def guess_vector(self, guess: NodeGuess) -> np.ndarray:
+        """Unknowns from a guess: nodes interpolated onto this mesh, quadratures integrated, free values."""
+        if guess.z is not None and guess.mesh == self.mesh and guess.z.size == self.nz:
+            return np.asarray(guess.z, float).copy()
+        s_new = self.mesh.nodes()
+        if guess.mesh is not None:
+            X = interpolate_nodes(guess.mesh, guess.X, s_new)
+        else:
+            X = _periodic_interp(np.asarray(guess.s, float), np.asarray(guess.X, float), s_new)
+        desc = self.system.description
+        W = np.zeros((self.nxa, s_new.size))
+        W[:self.nx] = X
+        if self.nq:
+            W[self.nx:] = self._quadrature_guess(s_new, X, guess)
+        zf = [guess.p[desc.index("params", n)] for n in self.free]
+        zT = [guess.period] if self.free_period else []
+        return np.concatenate([W.T.ravel(), zf, zT])
+
+    def _quadrature_guess(self, s, X, guess: NodeGuess) -> np.ndarray:
+        desc = self.system.description
+        idx = [desc.index("outputs", n) for n in self.quad_outputs]
+        T = guess.period
+        out = self.system.flow.map(s.size)(s[None, :] * T, X, np.asarray(guess.p, float))
+        ys = np.asarray(out[1], float)[idx]
+        inc = 0.5 * (ys[:, 1:] + ys[:, :-1]) * np.diff(s) * T
+        return np.concatenate([np.zeros((len(idx), 1)), np.cumsum(inc, axis=1)], axis=1)
+
+    # ------------------------------------------------------------------ solving
+    def solve(self, z0: np.ndarray, par: np.ndarray, *, tol: float = 1e-10, max_iter: int | None = None,
+              lam: tuple | None = None, fallback: bool = True) -> BvpSolution:
+        """Solve from ``z0``: Newton for square problems (IPOPT when Newton does not converge and
+        ``fallback``), IPOPT otherwise; never raises on failure (the solution says ``converged``)."""
+        lo, hi = self.bounds()
+        z0 = np.asarray(z0, float)
+        iters, dt, status, lu, lam_out = 0, 0.0, "", None, None
+        ok = False
+        if self.square:
+            res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi)
+            z, ok, status, iters, dt, lu = (res.z, res.converged, f"newton: {res.status}", res.iterations,
+                                            res.solve_time_s, res.lu)
+            method = "newton"
+        if not ok and (fallback or not self.square):
+            sol = self.nlp_solver.solve(x0=z0, p=par, lbx=lo, ubx=hi, lbg=0.0, ubg=0.0,
+                                        lam_x0=None if lam is None else lam[0], lam_g0=None if lam is None else lam[1])
+            if self.square and sol.success:
+                # polish with Newton (IPOPT's tolerance is on the scaled problem)
+                res = self.newton.solve(sol.x, par, tol=tol, max_iter=10, lower=lo, upper=hi)
+                z, ok, lu = (res.z, res.converged, res.lu) if res.converged else (sol.x, sol.success, None)
+                iters, dt = iters + sol.iterations + res.iterations, dt + sol.solve_time_s + res.solve_time_s
+            else:
+                z, ok = sol.x, sol.success
+                iters, dt = iters + sol.iterations, dt + sol.solve_time_s
+            status = f"{status}; ipopt: {sol.status}" if status else sol.status
+            method = "newton+ipopt" if self.square else "ipopt"
+            lam_out = (sol.lam_x, sol.lam_g)
+        g = np.asarray(self.residual(z, par), float).ravel()
+        residuals = {name: float(np.abs(g[sl]).max()) for name, sl in self.groups.items() if g[sl].size}
+        means, p, period = (np.asarray(v, float).ravel() for v in self._means(z, par))
+        W = z[:self.nw].reshape(self.mesh.points, self.nxa).T
+        out = BvpSolution(z=z, converged=bool(ok and np.all(np.isfinite(z))), status=status, method=method,
+                          iterations=iters, solve_time_s=dt, residuals=residuals, s=self.mesh.nodes(), X=W[:self.nx],
+                          p=p, period=float(period[0]), means=dict(zip(self.quad_outputs, means.tolist())), lu=lu)
+        out.lam = lam_out
+        return out
+
+
+def _periodic_interp(s_old: np.ndarray, X: np.ndarray, s_new: np.ndarray) -> np.ndarray:
+    """Linear interpolation of samples over one period (s in [0, 1]); the samples need not include 1."""
+    order = np.argsort(s_old)
+    s_old, X = s_old[order], X[:, order]
+    if s_old[-1] < 1.0 - 1e-12 or s_old[0] > 1e-12:
+        raise ValueError(f"guess samples cover s in [{s_old[0]:.3g}, {s_old[-1]:.3g}]; expected the whole period "
+                         "[0, 1] (give samples at both ends)")
+    return np.array([np.interp(s_new, s_old, X[i]) for i in range(X.shape[0])])
+

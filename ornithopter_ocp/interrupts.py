@@ -1,0 +1,58 @@
+"""Ctrl-C that stops at once, even inside CasADi.
+
+CasADi catches ``KeyboardInterrupt`` inside IPOPT and CVODES: IPOPT then returns
+``NonIpopt_Exception_Thrown`` and CVODES raises a ``RuntimeError``, so a caller that only looks at
+the status would record an interrupted solve as a failure and try its next strategy. Every call into
+a CasADi solver runs inside :func:`interruptible`, which notes a SIGINT and re-raises it as
+``KeyboardInterrupt`` as soon as the solver returns.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from contextlib import contextmanager
+
+__all__ = ["interruptible", "InterruptState"]
+
+
+class InterruptState:
+    """Whether a SIGINT arrived while the guard was active."""
+
+    def __init__(self) -> None:
+        self.hit = False
+
+    def check(self) -> None:
+        """Raise ``KeyboardInterrupt`` if a SIGINT arrived."""
+        if self.hit:
+            raise KeyboardInterrupt
+
+
+@contextmanager
+def interruptible():
+    """Run a block that calls into CasADi; a Ctrl-C inside it ends as ``KeyboardInterrupt``.
+
+    Outside the main thread (where signal handlers cannot be installed) the block runs unguarded.
+    """
+    state = InterruptState()
+    if threading.current_thread() is not threading.main_thread():
+        yield state
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        state.hit = True
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield state
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:  # a solver that turned the interrupt into an error
+        if state.hit:
+            raise KeyboardInterrupt from exc
+        raise
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    state.check()
