@@ -34,7 +34,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-__all__ = ["CompiledFunction", "compile_function", "compile_flow", "cache_dir"]
+__all__ = ["CompiledFunction", "compile_function", "compile_flow", "cache_dir", "function_key"]
 
 _FLAGS = ("-O2", "-fPIC", "-shared")
 _FAST = "-O0"  # the immediate build of a large Function
@@ -163,9 +163,16 @@ def _background(compiler: str, flags, src: Path, lib: Path) -> None:
         pass
 
 
+def function_key(fn: ca.Function) -> str:
+    """A content key of a Function: take it right after the Function is created (its serialisation also
+    holds the derivatives CasADi has cached on it since, so later keys of the same Function differ)."""
+    return hashlib.sha256(fn.serialize().encode()).hexdigest()
+
+
 def compile_function(fn: ca.Function, *, directory: str | Path | None = None, compiler: str = "gcc",
                      flags: tuple[str, ...] = _FLAGS, derivatives: bool = False,
-                     log: Callable[[str], None] | None = _stderr, background: bool | None = None) -> CompiledFunction:
+                     log: Callable[[str], None] | None = _stderr, background: bool | None = None,
+                     key: str | None = None) -> CompiledFunction:
     """Compile ``fn`` to a shared library (or load it from the cache, verified).
 
     Parameters
@@ -187,6 +194,8 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     background : bool, optional
         Start the optimised build in the background after a fast one (default: unless the environment
         sets ``ORNITHOPTER_OCP_BACKGROUND_COMPILE=0``).
+    key : str, optional
+        :func:`function_key` of ``fn`` taken when it was created (default: taken now).
 
     Returns
     -------
@@ -201,10 +210,13 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     base_flags = tuple(f for f in flags if not f.startswith("-O"))
     opt = next((f for f in flags if f.startswith("-O")), "-O2")
     tag = " ".join((compiler, *base_flags, ca.__version__, "derivatives" if derivatives else ""))
-    key = hashlib.sha256(fn.serialize().encode() + tag.encode()).hexdigest()[:20]
+    content = key if key is not None else function_key(fn)
+    key = hashlib.sha256(content.encode() + tag.encode()).hexdigest()[:20]
     stem = f"{fn.name()}_{key}"
     ext_opts = _EXT_OPTS if derivatives else {}
     best_level = _BEST if derivatives else opt
+    if not derivatives and fn.n_instructions() > 20_000:
+        best_level = _BEST
     for level in (best_level, _FAST):
         lib = folder / f"{stem}{level}.so"
         if _verified(lib, say):
@@ -220,7 +232,7 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         src = _generate(fn, Path(tmp), stem, derivatives)
         large = src.stat().st_size > _LARGE
-        level = _FAST if (derivatives and large) else best_level
+        level = _FAST if large and best_level != _FAST else best_level
         estimate = max(1, round(src.stat().st_size / (700_000 if level == _FAST else 60_000)))
         say(f"compiling {fn.name()} to C (once, about {estimate} s at {level})")
         lib = folder / f"{stem}{level}.so"
@@ -238,6 +250,6 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     return CompiledFunction(ext, True, False, dt, f"compiled {lib} in {dt:.1f} s", (*base_flags, level))
 
 
-def compile_flow(flow: ca.Function, *, progress=None) -> CompiledFunction:
+def compile_flow(flow: ca.Function, *, key: str | None = None) -> CompiledFunction:
     """The vehicle's ``flow`` with its Jacobian, compiled (see :func:`compile_function`)."""
-    return compile_function(flow, derivatives=True)
+    return compile_function(flow, derivatives=True, key=key)

@@ -21,6 +21,7 @@ from typing import Mapping
 import casadi as ca
 import numpy as np
 
+from .codegen import function_key
 from .model import ModelDescription, PeriodSpec, Variable
 
 from .aero.common import strips_of
@@ -213,6 +214,11 @@ class Model:
         x[d.index("states", "w")] = airspeed * math.sin(alpha)
         return x
 
+    @property
+    def altitude_state(self) -> str:
+        """The state whose negative is the altitude."""
+        return "z_E"
+
     def position_start(self, altitude: float, x_e: float = 0.0) -> dict[str, float]:
         """Start values of the cyclic states (x_E, z_E) at an altitude [m]."""
         return {"x_E": float(x_e), "z_E": -float(altitude)}
@@ -260,13 +266,73 @@ class Model:
         u = self.default_u if u is None else np.atleast_1d(np.asarray(u, float)).ravel()
         return np.concatenate([p, u])
 
+    def hessian_function(self) -> ca.Function:
+        """``flow_hess(t, x, u, p, lam) -> H``: the Hessian of ``lam . xdot`` with respect to the periodic
+        states and the controls (the cyclic states enter nothing), for exact-Hessian optimal control."""
+        if "hessian_function" not in self.cache:
+            d = self.description
+            t, x, u, p = ca.SX.sym("t"), ca.SX.sym("x", self.nx), ca.SX.sym("u", len(d.controls)), \
+                ca.SX.sym("p", len(d.params))
+            lam = ca.SX.sym("lam", self.nx)
+            xdot, _ = self.flow(t, x, u, p)
+            v = ca.vertcat(x[d.indices("states", d.periodic_states)], u)
+            H = ca.hessian(ca.dot(lam, xdot), v)[0]
+            fn = ca.Function("flow_hess", [t, x, u, p, lam], [ca.densify(H)], ["t", "x", "u", "p", "lam"], ["H"],
+                             {"cse": True})
+            self._remember_key(fn)
+            self.cache["hessian_function"] = fn
+        return self.cache["hessian_function"]
+
+    def _remember_key(self, fn: ca.Function) -> None:
+        from .codegen import function_key
+
+        self.cache.setdefault("keys", {})[fn.name()] = function_key(fn)
+
+    def _key(self, fn: ca.Function) -> str | None:
+        return self.cache.get("keys", {}).get(fn.name())
+
+    def jacobian_function(self) -> ca.Function:
+        """``flow_jac_xu(t, x, u, p) -> xdot, A, B``: the right-hand side and its Jacobians with respect to
+        the states and the controls (what optimal control needs at every collocation point)."""
+        if "jacobian_function" not in self.cache:
+            d = self.description
+            t, x, u, p = ca.SX.sym("t"), ca.SX.sym("x", self.nx), ca.SX.sym("u", len(d.controls)), \
+                ca.SX.sym("p", len(d.params))
+            xdot, _ = self.flow(t, x, u, p)
+            fn = ca.Function(
+                "flow_jac_xu", [t, x, u, p], [xdot, ca.densify(ca.jacobian(xdot, x)), ca.densify(ca.jacobian(xdot, u))],
+                ["t", "x", "u", "p"], ["xdot", "A", "B"], {"cse": True})
+            self._remember_key(fn)
+            self.cache["jacobian_function"] = fn
+        return self.cache["jacobian_function"]
+
+    def compiled_jacobian(self):
+        """:meth:`jacobian_function` compiled to C (cached on disk), or the original when no compiler works."""
+        from .codegen import compile_function
+
+        if "compiled_jacobian" not in self.cache:
+            fn = self.jacobian_function()
+            self.cache["compiled_jacobian"] = compile_function(fn, derivatives=False, flags=("-O1", "-fPIC", "-shared"),
+                                                               key=self._key(fn))
+        return self.cache["compiled_jacobian"]
+
+    def compiled_hessian(self):
+        """:meth:`hessian_function` compiled to C (cached on disk), or the original when no compiler works."""
+        from .codegen import compile_function
+
+        if "compiled_hessian" not in self.cache:
+            fn = self.hessian_function()
+            self.cache["compiled_hessian"] = compile_function(fn, derivatives=False, flags=("-O1", "-fPIC", "-shared"),
+                                                              key=self._key(fn))
+        return self.cache["compiled_hessian"]
+
     def compiled_flow(self, *, progress=None):
         """The ``flow`` Function and its Jacobian compiled to C (cached on disk; see
         :mod:`ornithopter_ocp.codegen`), or the original when no compiler works."""
         from .codegen import compile_flow
 
         if "compiled_flow" not in self.cache:
-            self.cache["compiled_flow"] = compile_flow(self.flow, progress=progress)
+            self.cache["compiled_flow"] = compile_flow(self.flow, key=self._key(self.flow))
         return self.cache["compiled_flow"]
 
 
@@ -359,7 +425,7 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
     xdot = ca.vertcat(qd_x[0], qd_x[1], q, uw_dot[0], uw_dot[1], qdd[2])
 
     names_in = ["t", "x", "u", "p"]
-    rhs = ca.Function("rhs", [t, x, u, p], [xdot], names_in, ["xdot"])
+    rhs = ca.Function("rhs", [t, x, u, p], [xdot], names_in, ["xdot"], {"cse": True})
     aero = ca.Function("aero", [t, x, u, p], aero_out, names_in,
                        ["force_x", "force_z", "moment", "wing_lift", "wing_thrust", "wing_power", "tail_alpha"])
 
@@ -371,7 +437,7 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
                           ["airspeed", "alpha", "flight_path_angle", "altitude", "climb_rate", "power"])
 
     y = ca.vertcat(airspeed, alpha, theta - alpha, -x[1], climb, aero_out[5], theta)
-    flow = ca.Function("flow", [t, x, u, p], [xdot, y], names_in, ["xdot", "y"])
+    flow = ca.Function("flow", [t, x, u, p], [xdot, y], names_in, ["xdot", "y"], {"cse": True})
 
     xc, zc, inertia = mass_properties_expr(vehicle, phi, 0.0, xcg)
     mass_fn = ca.Function("mass", [t, p], [xc, zc, inertia], ["t", "p"], ["x_cg", "z_cg", "pitch_inertia"])
@@ -393,4 +459,5 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
                  default_p=default_p, schedule=schedule,
                  options={"strips": strips_of(vehicle, strips).count, "aerodynamics": aerodynamics,
                           "gravity": gravity, "lumping": lumping},
-                 flow=flow, description=describe(vehicle), default_u=np.zeros(1))
+                 flow=flow, description=describe(vehicle), default_u=np.zeros(1),
+                 cache={"keys": {"flow": function_key(flow)}})

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .interrupts import interruptible
 from .vehicle import Vehicle
 from .wing import FIDELITIES, cycle_mean_function
 
@@ -200,7 +201,7 @@ def run_sweep(vehicle: Vehicle, grid: SweepGrid, *, fidelity: str = "extended", 
     Returns
     -------
     SweepResult
-        With ``evaluated`` all True, or, after a KeyboardInterrupt, the chunks finished so far.
+        With ``evaluated`` all True (a Ctrl-C propagates as ``KeyboardInterrupt``: no partial result).
     """
     if fidelity not in FIDELITIES:
         raise ValueError(f"fidelity = {fidelity!r}; expected one of {FIDELITIES}")
@@ -225,13 +226,12 @@ def run_sweep(vehicle: Vehicle, grid: SweepGrid, *, fidelity: str = "extended", 
             stop = min(start + size, n)
             idx = np.arange(start, start + size).clip(max=n - 1)  # pad the last chunk
             a, b, p = pts[:, idx]
-            res = mapped(grid.speed, grid.frequency, a, b, p, grid.axis_angle, grid.incidence)
+            with interruptible():
+                res = mapped(grid.speed, grid.frequency, a, b, p, grid.axis_angle, grid.incidence)
             block = np.vstack([np.array(res[i]).ravel() for i in (0, 1, 2, 4)])
             outs[:, start:stop] = block[:, : stop - start]
             done[start:stop] = True
             bar.update(stop - start)
-    except KeyboardInterrupt:
-        pass
     finally:
         bar.close()
     elapsed = time.perf_counter() - t1

@@ -5,9 +5,13 @@ Each strip's velocity relative to still air comes from the flight state (body-ax
 strip's 3/4-chord point (circulatory angle) and mid-chord point (separated flow) and resolved
 in the section's chord/normal frame, which tilts with the flapping angle and the twist. The
 relative angle is ``atan2`` of those components (no small-angle linearisation). The Jones lag acts
-on the part of the angle that the wing motion adds to the state's reference angle
-``atan2(w, u) + theta_w``; its rate is the partial time derivative at a frozen flight state, so no
-algebraic loop through body accelerations arises. Attached and separated flow are blended by a
+on the motion-induced, zero-mean part of the angle: ``alpha_r - alpha_ref`` (``alpha_ref = atan2(w, u) +
+theta_w``) minus its cycle mean at the frozen flight state. The cycle mean is a quasi-steady angle (the
+nonlinear plunge adds a steady bias, about +0.9 deg at 45 deg flapping) and a slow body motion is also
+quasi-steady: neither is lagged by the flapping-frequency Jones function (so C(k -> 0) = 1 for body
+motion). The mean is the rectangle rule over :data:`MEAN_SAMPLES` phases of the prescribed motion at
+:data:`MEAN_STATIONS` spanwise stations, interpolated (degree 4) to the strips. The lagged rate is the
+partial time derivative at a frozen flight state, so no algebraic loop through body accelerations arises. Attached and separated flow are blended by a
 ``tanh`` of the stall margin (C-infinity), with an optional dynamic-stall delay; the separated
 normal force comes from the shipped flat-plate table via a cubic B-spline.
 
@@ -25,10 +29,15 @@ from ..vehicle import Vehicle
 from .common import Strips, friction_coefficient, jones_lag, smooth_abs, strips_of
 from .tables import normal_force_interpolant
 
-__all__ = ["extended_wing_loads", "extended_wing_function", "EXTENDED_INPUTS", "EXTENDED_OUTPUTS"]
+__all__ = ["extended_wing_loads", "extended_wing_function", "cycle_mean_angle", "EXTENDED_INPUTS",
+           "EXTENDED_OUTPUTS", "MEAN_SAMPLES", "MEAN_STATIONS"]
 
 _SPEED_EPS = 1e-3  # [m/s] keeps airspeeds smooth and non-zero
 _ANGLE_EPS = 1e-3  # [rad] smoothing of |alpha| in the stall blend
+#: phases of the flapping cycle sampled for the cycle mean of the relative angle (rectangle rule)
+MEAN_SAMPLES = 8
+#: spanwise stations of the cycle mean (Gauss-Legendre on the semi-span), interpolated to the strips
+MEAN_STATIONS = 5
 
 
 def _dot(a, b):
@@ -38,6 +47,56 @@ def _dot(a, b):
 def _cross_y(r, f):
     """y component of r x f (the pitching moment about the hinge, nose-up +)."""
     return r[2] * f[0] - r[0] * f[2]
+
+
+def _three_quarter_chord_angle(vehicle: Vehicle, schedule: FlappingSchedule, t, s, u, w, q, frequency, amplitude,
+                               twist_amplitude, twist_phase, incidence):
+    """Relative angle at the 3/4-chord point of the section at span s and time t (scalars)."""
+    c, semispan = vehicle.wing.chord, vehicle.wing.semispan
+    x_root = vehicle.wing.root_x
+    phi = schedule.angle(t, frequency, amplitude, 0)
+    beta = incidence + twist(t, frequency, twist_amplitude, twist_phase, s / semispan, 0)
+    cphi, sphi, cb, sb = ca.cos(phi), ca.sin(phi), ca.cos(beta), ca.sin(beta)
+    e_c = (cb, sphi * sb, -cphi * sb)
+    e_n = (-sb, cb * sphi, -cphi * cb)
+    xc = 0.75
+    r = (x_root - xc * c * cb, s * cphi - xc * c * sphi * sb, s * sphi + xc * c * cphi * sb)
+    rd = tuple(ca.jacobian(ri, t) for ri in r)
+    v = (u + q * r[2] + rd[0], rd[1], w - q * r[0] + rd[2])
+    return ca.atan2(-_dot(v, e_n), _dot(v, e_c))
+
+
+def cycle_mean_angle(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, u, w, q, frequency, amplitude,
+                     twist_amplitude, twist_phase, incidence):
+    """Cycle mean of each strip's 3/4-chord relative angle at a frozen flight state [rad] (vector over strips).
+
+    The rectangle rule over :data:`MEAN_SAMPLES` phases (spectrally accurate for the smooth periodic
+    angle) at :data:`MEAN_STATIONS` Gauss-Legendre stations of the semi-span, interpolated to the strip
+    midpoints by the degree-4 polynomial through the stations (with fewer strips than stations, exactly
+    at the strips).
+    """
+    ts, ss = ca.SX.sym("t"), ca.SX.sym("s")
+    args = [ca.SX.sym(n) for n in ("u", "w", "q", "frequency", "amplitude", "twist_amplitude", "twist_phase",
+                                   "incidence")]
+    fn = ca.Function("relative_angle", [ts, ss, *args],
+                     [_three_quarter_chord_angle(vehicle, schedule, ts, ss, *args)])
+    if strips.count <= MEAN_STATIONS:
+        stations, basis = strips.s, np.eye(strips.count)
+    else:
+        g = np.polynomial.legendre.leggauss(MEAN_STATIONS)[0]
+        stations = 0.5 * (g + 1.0) * strips.semispan
+        basis = np.array([[np.prod([(sm - stations[r]) / (stations[j] - stations[r])
+                                    for r in range(MEAN_STATIONS) if r != j]) for j in range(MEAN_STATIONS)]
+                          for sm in strips.s])
+    m = MEAN_SAMPLES
+    means = []
+    for sk in stations:
+        total = 0.0
+        for j in range(m):
+            total = total + fn(j / (m * frequency), float(sk), u, w, q, frequency, amplitude, twist_amplitude,
+                               twist_phase, incidence)
+        means.append(total / m)
+    return ca.mtimes(ca.DM(basis), ca.vertcat(*means))
 
 
 def extended_wing_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, t, u, w, q,
@@ -110,7 +169,9 @@ def extended_wing_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSche
 
     k = 2.0 * np.pi * frequency * c / (2.0 * speed_ref)
     f_prime, g_over_k = jones_lag(k, ar)
-    alpha_eff = ar / (2.0 + ar) * (alpha_ref + alpha0 + f_prime * (alpha_r - alpha_ref)
+    steady = cycle_mean_angle(vehicle, strips, schedule, u, w, q, frequency, amplitude, twist_amplitude,
+                              twist_phase, incidence) - alpha_ref
+    alpha_eff = ar / (2.0 + ar) * (alpha_ref + alpha0 + steady + f_prime * (alpha_r - alpha_ref - steady)
                                    + c / (2.0 * speed_ref) * g_over_k * alpha_dot)
     qc = 0.5 * rho * speed_ref * v_rel * c * ds
 

@@ -1,0 +1,454 @@
+"""Altitude-change planning: the optimal tail-pitch schedule from a trim orbit to the same orbit at another
+altitude, in seconds, for climbs and descents and horizons of many wingbeats.
+
+:class:`Planner` builds the NLP of :mod:`~ornithopter_ocp.planner_nlp` once for a trim, a number of
+wingbeats and a mesh, and solves it for any target altitude (warm-started from the previous solve, the
+natural use in a loop). IPOPT with MUMPS; one progress line per block of iterations; a Ctrl-C stops at once
+(``KeyboardInterrupt``), with no fallback strategy and no result. The Hessian of the Lagrangian is exact (:mod:`~ornithopter_ocp.planner_hessian`). Every plan is
+re-flown independently with CVODES (the schedule, linear between the beat knots,
+from the trim's start state): the plan succeeds only when the re-flight ends within ``altitude_tol`` of the
+target and back on the trim orbit (periodic states within ``orbit_tol``).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import casadi as ca
+import numpy as np
+
+from .interrupts import interruptible
+from .planner_hessian import PlannerHessian
+from .planner_jacobian import constraints_with_jacobian
+from .planner_nlp import PlannerNlp, PlannerSettings
+from .record import Check, SolveRecord
+from .linearize import beat_map, interval_maps
+from .simulate import simulate, simulate_cvodes
+from .solver import IPOPT_DEFAULTS, SolverError
+from .tail_schedule import TailSchedule
+
+__all__ = ["PlanError", "PlanResult", "Planner", "plan_altitude_change", "PlannerSettings", "ALTITUDE_TOL"]
+
+#: the re-flight must end within this distance of the target [m]
+ALTITUDE_TOL = 0.01
+#: ... with the periodic states within this of the trim orbit [SI]
+ORBIT_TOL = 1e-3
+
+
+class PlanError(SolverError):
+    """No verified plan (IPOPT status, iterations, worst residuals of the failed solve, the result, advice)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanResult:
+    """An altitude-change plan and its verification.
+
+    Attributes
+    ----------
+    t_s, tail_pitch : ndarray
+        The schedule: tail pitch [rad] at the beat boundaries, linear between them.
+    t_nodes, altitude, airspeed, theta, x_e : ndarray
+        The planned flight at the collocation nodes [s, m, m/s, rad, m].
+    start_altitude, target_altitude : float
+        [m].
+    cost : float
+        The objective (order 1).
+    record : SolveRecord
+        IPOPT's status and iterations, and the checks of the CVODES re-flight.
+    verification : dict
+        The re-flight: final altitude, its error, terminal orbit residual, tail-pitch total variation in
+        the final second.
+    settings : PlannerSettings
+    """
+
+    t_s: np.ndarray
+    tail_pitch: np.ndarray
+    t_nodes: np.ndarray
+    altitude: np.ndarray
+    airspeed: np.ndarray
+    theta: np.ndarray
+    x_e: np.ndarray
+    start_altitude: float
+    target_altitude: float
+    trim_tail_pitch: float
+    cost: float
+    record: SolveRecord
+    verification: Mapping[str, float]
+    settings: PlannerSettings
+    beats: int
+    name: str = "optimal"
+    info: Mapping[str, Any] = field(default_factory=dict)
+    z: np.ndarray | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def success(self) -> bool:
+        """Converged and the re-flight reached the target on the trim orbit."""
+        return self.record.success
+
+    @property
+    def status(self) -> str:
+        """IPOPT's status."""
+        return self.record.status
+
+    @property
+    def interpolation(self) -> str:
+        """How the tail pitch varies between its samples."""
+        return "linear"
+
+    @property
+    def t(self) -> np.ndarray:
+        """Node times (for plots shared with replays) [s]."""
+        return self.t_nodes
+
+    def schedule(self) -> TailSchedule:
+        """The tail-pitch schedule."""
+        return TailSchedule.linear(self.t_s, self.tail_pitch)
+
+    def tail_pitch_at(self, t) -> np.ndarray:
+        """Tail pitch at times t [rad]."""
+        return np.interp(np.asarray(t, float), self.t_s, self.tail_pitch)
+
+    def to_json(self) -> dict:
+        """Public JSON (``t_s``, ``tail_pitch_rad``, ``final_altitude_m``, ``verification``, ``record``, ...)."""
+        s = self.settings
+        return {"name": self.name, "success": self.success, "status": self.status, "record": self.record.to_json(),
+                "beats": self.beats, "duration_s": float(self.t_s[-1]),
+                "start_altitude_m": self.start_altitude, "target_altitude_m": self.target_altitude,
+                "trim_tail_pitch_rad": self.trim_tail_pitch,
+                "tail_pitch_schedule": {"t_s": self.t_s, "tail_pitch_rad": self.tail_pitch, "interpolation": "linear"},
+                "t_s": self.t_nodes, "tail_pitch_rad": self.tail_pitch_at(self.t_nodes), "interpolation": "linear",
+                "altitude_m": self.altitude, "airspeed_mps": self.airspeed, "theta_rad": self.theta, "x_E_m": self.x_e,
+                "final_altitude_m": float(self.altitude[-1]), "max_altitude_m": float(self.altitude.max()),
+                "min_altitude_m": float(self.altitude.min()), "cost": self.cost,
+                "ipopt_iterations": self.record.iterations, "solve_time_s": self.record.solve_time_s,
+                "build_time_s": self.record.build_time_s, "verification": dict(self.verification),
+                "settings": {"intervals_per_beat": s.intervals_per_beat, "degree": s.degree,
+                             "tail_range_deg": math.degrees(s.tail_range), "rate_limit_deg_s": math.degrees(s.rate_limit),
+                             "altitude_scale_m": s.altitude_scale, "rate_weight": s.rate_weight,
+                             "overshoot_weight": s.overshoot_weight}, **dict(self.info)}
+
+
+class _Progress(ca.Callback):
+    """IPOPT iteration callback: one line per block of iterations (iteration, objective, infeasibility)."""
+
+    def __init__(self, name: str, nx: int, ng: int, lbg, ubg, every: int, stream):
+        ca.Callback.__init__(self)
+        self.nx, self.ng, self.every, self.stream = nx, ng, every, stream
+        self.lbg, self.ubg = np.asarray(lbg), np.asarray(ubg)
+        self.iteration = 0
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        n = ca.nlpsol_out(i)
+        if n in ("f",):
+            return ca.Sparsity.scalar()
+        if n in ("x", "lam_x"):
+            return ca.Sparsity.dense(self.nx)
+        if n in ("g", "lam_g"):
+            return ca.Sparsity.dense(self.ng)
+        return ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        if self.stream is not None and self.iteration % self.every == 0:
+            g = np.asarray(arg[2], float).ravel()
+            inf = float(np.max(np.maximum(np.maximum(self.lbg - g, g - self.ubg), 0.0))) if g.size else 0.0
+            print(f"  planner iteration {self.iteration:4d}: objective {float(arg[1]):.6g}, infeasibility {inf:.2e}",
+                  file=self.stream, flush=True)
+        self.iteration += 1
+        return [0]
+
+
+class Planner:
+    """An altitude-change NLP built once for a trim and a horizon, solved for any target altitude.
+
+    Parameters
+    ----------
+    model : Model
+    trim : TrimResult
+        A verified trim (the start and end orbit; its start altitude is the start of the manoeuvre).
+    beats : int
+        Wingbeats of the horizon (the end has the start's flapping phase).
+    settings : PlannerSettings
+    ipopt_options : dict, optional
+    progress : file or None
+        Where the progress lines go (stderr by default; None: silent).
+    progress_every : int
+        Iterations per progress line.
+    """
+
+    def __init__(self, model, trim, beats: int, settings: PlannerSettings = PlannerSettings(), *,
+                 ipopt_options: dict | None = None, progress=sys.stderr, progress_every: int = 5):
+        if not getattr(trim, "success", False):
+            raise ValueError("trim is not verified (success=False); expected a verified trim to plan from")
+        if isinstance(beats, bool) or not isinstance(beats, (int, np.integer)) or not 1 <= beats <= 4000:
+            raise ValueError(f"beats = {beats!r}; expected an integer number of wingbeats in [1, 4000]")
+        t0 = time.perf_counter()
+        self.nlp = nlp = PlannerNlp(model, trim, int(beats), settings)
+        self.g_fun, self.jacobian = constraints_with_jacobian(nlp, model.compiled_jacobian().function)
+        g = self.g_fun(nlp.z, nlp.par)
+        self.lbg, self.ubg = nlp.lbg, nlp.ubg
+        self.groups = dict(nlp.groups)
+        comp = model.compiled_hessian()
+        self.hessian = PlannerHessian(nlp, comp.function, g.numel())  # the exact Hessian of the Lagrangian
+        hess = self.hessian
+        self.progress = _Progress("planner_progress", nlp.z.numel(), g.numel(), self.lbg, self.ubg,
+                                  progress_every, progress)
+        # MUMPS' automatic ordering: METIS (the trims' choice) gave 10x slower and unreliable steps here
+        # from the LQ guess the barrier starts small and decreases monotonically (measured: 9-10 iterations
+        # against 14-24 with the adaptive strategy from mu = 0.1)
+        opts = dict(IPOPT_DEFAULTS, mumps_pivot_order=7, tol=1e-6, constr_viol_tol=1e-8, acceptable_tol=1e-4,
+                    max_iter=200, mu_strategy="monotone", mu_init=1e-5)
+        opts.update(ipopt_options or {})
+        self.solver = ca.nlpsol("planner", "ipopt", {"x": nlp.z, "p": nlp.par, "f": nlp.f_scaled, "g": g},
+                                {"ipopt": opts, "print_time": False, "error_on_fail": False, "hess_lag": hess,
+                                 "iteration_callback": self.progress})
+        self.lbx, self.ubx = nlp.bounds()
+        self.model, self.trim, self.beats, self.settings = model, trim, int(beats), settings
+        self.build_time_s = time.perf_counter() - t0
+        self._warm: tuple | None = None
+        self._beat_map = None
+
+    @property
+    def duration(self) -> float:
+        """Horizon [s]."""
+        return self.beats * self.trim.period_s
+
+    def start_vector(self) -> np.ndarray:
+        """The trim itself: no deviation, the trim tail pitch, no overshoot."""
+        nlp = self.nlp
+        return np.concatenate([np.zeros(nlp.ny), np.full(nlp.nk, nlp.dtrim), np.zeros(self.beats)])
+
+    def linear_guess(self, target_altitude: float) -> np.ndarray:
+        """Initial guess from the linearisation: the knots of the equality-constrained LQ problem on the
+        wingbeat map of the trim orbit (:mod:`~ornithopter_ocp.linearize`), clipped to the bounds, and the
+        states of a nonlinear RK4 flight of that schedule."""
+        nlp, s = self.nlp, self.settings
+        if self._beat_map is None:
+            self._beat_map = beat_map(interval_maps(self.model, self.trim))
+        Phi, Ga, Gb = (m_.reshape(m_.shape[0], -1) for m_ in self._beat_map)
+        B = self.beats
+        nx = nlp.nx_full
+        # terminal deviation as a linear function of the knots v_0..v_B: S v
+        S = np.zeros((nx, B + 1))
+        P = np.eye(nx)
+        for k in range(B - 1, -1, -1):
+            S[:, k] += (P @ Ga).ravel()
+            S[:, k + 1] += (P @ Gb).ravel()
+            P = P @ Phi
+        h0 = float(self.model.altitude_of(self.trim.x0))
+        rows = list(nlp.per_full) + [nlp.iz_full]
+        C = S[rows][:, 1:B]
+        rhs = np.zeros(len(rows))
+        rhs[-1] = -(target_altitude - h0)
+        # effort (trapezoid of the squares) and rate of the free knots, with the objective's weights
+        H = np.eye(B - 1) * (2.0 / 3.0) / s.tail_range**2 / B
+        Dm = (np.eye(B + 1, k=1) - np.eye(B + 1))[:B, :][:, 1:B] / self.trim.period_s
+        H = H + s.rate_weight * (Dm.T @ Dm) / s.rate_limit**2 / B
+        K = np.block([[H, C.T], [C, np.zeros((len(rows), len(rows)))]])
+        v = np.linalg.lstsq(K, np.concatenate([np.zeros(B - 1), rhs]), rcond=None)[0][:B - 1]
+        knots = nlp.dtrim + np.concatenate([[0.0], v, [0.0]])
+        lim = s.rate_limit * self.trim.period_s
+        lo, hi = self.lbx[nlp.ny], self.ubx[nlp.ny]
+        for k in range(1, B + 1):  # clip to the range and the rate limit, forwards
+            knots[k] = np.clip(knots[k], max(lo, knots[k - 1] - lim), min(hi, knots[k - 1] + lim))
+        knots[-1] = nlp.dtrim
+        sim = simulate_cvodes(self.model, self.trim.x0, self.duration, TailSchedule.linear(
+            np.arange(B + 1) * self.trim.period_s, knots), self.trim.p, t_out=nlp.t, rtol=1e-8, atol=1e-8)
+        Y = self._collocated((sim.x.T - nlp.X_ref)[nlp.states], knots, target_altitude)
+        h_beats = -(nlp.X_ref[nlp.iz_full, nlp.beat_nodes] + Y[nlp.iz, nlp.beat_nodes])
+        sign = 1.0 if target_altitude >= h0 else -1.0
+        slack = np.maximum(sign * (h_beats - target_altitude), 0.0)
+        return np.concatenate([Y.T.ravel(), knots, slack])
+
+    def _collocated(self, Y0: np.ndarray, knots: np.ndarray, target: float) -> np.ndarray:
+        """The deviation that satisfies this mesh's collocation equations for a fixed schedule (Newton from the
+        flight's values at the nodes, which the coarse mesh does not reproduce exactly in the pitch rate)."""
+        import scipy.sparse.linalg as spla
+
+        nlp = self.nlp
+        rows = np.concatenate([np.arange(self.groups[k].start, self.groups[k].stop)
+                               for k in ("collocation", "continuity", "start")])
+        par = [target, 1.0, 1.0]
+        z = np.concatenate([Y0.T.ravel(), knots, np.zeros(self.beats)])
+        with interruptible() as guard:
+            for _ in range(8):
+                g = np.asarray(self.g_fun(z, par), float).ravel()[rows]
+                if np.abs(g).max() < 1e-10:
+                    break
+                J = self.jacobian(z, par, np.zeros(self.lbg.size))[0]
+                colind, row = (np.asarray(v) for v in J.sparsity().get_ccs())
+                import scipy.sparse as sps
+
+                Jm = sps.csc_matrix((np.asarray(J.nonzeros(), float), row, colind), shape=J.shape)[rows][:, :nlp.ny]
+                z[:nlp.ny] -= spla.spsolve(Jm.tocsc(), g)
+                guard.check()
+        return z[:nlp.ny].reshape(nlp.mesh.points, nlp.nx).T
+
+    def solve(self, target_altitude: float, *, warm: bool = True, verify: bool = True,
+              raise_on_failure: bool = True) -> PlanResult:
+        """The optimal plan to ``target_altitude`` [m] (a climb or a descent).
+
+        Parameters
+        ----------
+        target_altitude : float
+            [m].
+        warm : bool
+            Start from this planner's previous solution (and multipliers) when there is one.
+        verify : bool
+            Re-fly the schedule with CVODES (the checks of the result).
+        raise_on_failure : bool
+            Raise :class:`PlanError` when IPOPT fails or the re-flight misses.
+        """
+        if not (isinstance(target_altitude, (int, float, np.floating)) and math.isfinite(target_altitude)):
+            raise ValueError(f"target_altitude = {target_altitude!r}; expected a finite altitude [m]")
+        h0 = float(self.model.altitude_of(self.trim.x0))
+        sign = 1.0 if target_altitude >= h0 else -1.0
+        if warm and self._warm is not None:
+            x0 = self._warm[0]
+            args = dict(lam_x0=self._warm[1], lam_g0=self._warm[2])
+        else:
+            x0 = self.linear_guess(float(target_altitude))
+            args = {}
+        scale = 1.0 / max(float(self.nlp.f_fun(x0)), 1e-4)
+        args.update(x0=x0, p=[float(target_altitude), sign, scale], lbx=self.lbx, ubx=self.ubx, lbg=self.lbg,
+                    ubg=self.ubg)
+        self.progress.iteration = 0
+        t0 = time.perf_counter()
+        with interruptible():
+            sol = self.solver(**args)
+        dt = time.perf_counter() - t0
+        st = self.solver.stats()
+        z = np.asarray(sol["x"], float).ravel()
+        g = np.asarray(sol["g"], float).ravel()
+        viol = np.maximum(np.maximum(self.lbg - g, g - self.ubg), 0.0)
+        residuals = {k: float(viol[s].max()) for k, s in self.groups.items() if viol[s].size}
+        status = st.get("return_status", "unknown")
+        converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and bool(np.all(np.isfinite(z)))
+        if converged:
+            self._warm = (z, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        record = SolveRecord(converged=converged, status=status, method="ipopt (MUMPS, exact Hessian)",
+                             iterations=int(st.get("iter_count", 0)), solve_time_s=dt,
+                             build_time_s=self.build_time_s, residuals=residuals)
+        result = self._result(z, float(self.nlp.f_fun(z)), record, float(target_altitude), h0)
+        if converged and verify:
+            result = self._verified(result)
+        if not result.success and raise_on_failure:
+            raise PlanError(f"altitude change {h0:g} -> {target_altitude:g} m in {self.duration:g} s "
+                            f"({self.beats} wingbeats)", result.record.describe(), record.iterations, residuals,
+                            result, f"The target may be unreachable within the tail-pitch range "
+                            f"(+/-{math.degrees(self.settings.tail_range):g} deg) and rate limit "
+                            f"({math.degrees(self.settings.rate_limit):g} deg/s) in this time: try a longer "
+                            "duration or a smaller altitude change")
+        return result
+
+    def _result(self, z, cost, record, target, h0) -> PlanResult:
+        nlp = self.nlp
+        Y = z[:nlp.ny].reshape(nlp.mesh.points, nlp.nx).T
+        X = nlp.X_ref.copy()
+        X[nlp.states] += Y
+        d = self.model.description
+        knots = z[nlp.ny:nlp.ny + nlp.nk]
+        t_knots = np.arange(self.beats + 1) * self.trim.period_s
+        u, w, th = X[d.index("states", "u")], X[d.index("states", "w")], X[d.index("states", "theta")]
+        # x_E is not planned (nothing depends on it): integrated from the planned velocities for the path
+        vx = u * np.cos(th) + w * np.sin(th)
+        x_e = X[d.index("states", "x_E")][0] + np.concatenate([[0.0], np.cumsum(0.5 * (vx[1:] + vx[:-1])
+                                                                                 * np.diff(nlp.t))])
+        return PlanResult(t_s=t_knots, tail_pitch=knots, t_nodes=nlp.t, altitude=-X[d.index("states", "z_E")],
+                          airspeed=np.hypot(u, w), theta=th, x_e=x_e,
+                          start_altitude=h0, target_altitude=target, trim_tail_pitch=nlp.dtrim, cost=cost,
+                          record=record, verification={}, settings=self.settings, beats=self.beats, z=z)
+
+    def _verified(self, plan: PlanResult) -> PlanResult:
+        trim, model = self.trim, self.model
+        H = self.duration
+        sim = simulate_cvodes(model, trim.x0, H, plan.schedule(), trim.p, t_out=np.linspace(0.0, H, self.beats + 1),
+                              rtol=1e-10, atol=1e-10)
+        per = self.nlp.per_full
+        h_end = float(model.altitude_of(sim.x[-1]))
+        orbit = float(np.max(np.abs(sim.x[-1, per] - trim.x0[per])))
+        last = plan.t_s >= H - 1.0 - 1e-9
+        tv = float(np.sum(np.abs(np.diff(plan.tail_pitch[last]))))
+        ver = {"method": "CVODES (rtol 1e-10) with the schedule, linear between the beat knots, from the trim's x0",
+               "final_altitude_m": h_end, "final_altitude_error_m": h_end - plan.target_altitude,
+               "terminal_periodicity_residual": orbit, "tail_pitch_total_variation_final_second_deg": math.degrees(tv),
+               "max_rate_deg_s": math.degrees(float(np.max(np.abs(np.diff(plan.tail_pitch)))) / trim.period_s)}
+        checks = (Check(name="final_altitude", value=abs(h_end - plan.target_altitude), tolerance=ALTITUDE_TOL,
+                        description="|re-flown final altitude - target| (CVODES, rtol 1e-10)"),
+                  Check(name="terminal_orbit", value=orbit, tolerance=ORBIT_TOL,
+                        description="max |x(H) - x*(0)| of the periodic states after the re-flight"))
+        return PlanResult(**{**plan.__dict__, "verification": ver, "record": plan.record.with_checks(*checks)})
+
+
+def plan_altitude_change(model, trim, *, target_altitude: float, duration: float,
+                         settings: PlannerSettings = PlannerSettings(), free_durations=None, progress=sys.stderr,
+                         raise_on_failure: bool = True, ipopt_options: dict | None = None) -> PlanResult:
+    """The optimal tail-pitch schedule from ``trim`` to the same orbit at ``target_altitude``.
+
+    Parameters
+    ----------
+    model : Model
+    trim : TrimResult
+        A verified trim; the manoeuvre starts at its start state (altitude) and flapping phase.
+    target_altitude : float
+        [m]; above (climb) or below (descent) the start.
+    duration : float
+        [s], rounded to whole wingbeats (the end has the start's flapping phase).
+    settings : PlannerSettings
+    free_durations : sequence of float, optional
+        Free final time over these durations (whole wingbeats): each is planned and the cheapest verified
+        plan is returned, with all candidates in ``info["free_time_candidates"]``.
+    progress : file or None
+    raise_on_failure : bool
+    ipopt_options : dict, optional
+
+    Returns
+    -------
+    PlanResult
+    """
+    T = trim.period_s
+    durs = [duration] if free_durations is None else list(free_durations)
+    beats_list = []
+    for dur in durs:
+        if not (isinstance(dur, (int, float, np.floating)) and math.isfinite(dur) and dur > 0):
+            raise ValueError(f"duration = {dur!r}; expected a finite time > 0 [s]")
+        b = int(round(dur / T))
+        if b < 1:
+            raise ValueError(f"duration = {dur!r} s is less than one wingbeat ({T:g} s)")
+        beats_list.append(b)
+    best, cands, last_err = None, [], None
+    for b in sorted(set(beats_list)):
+        try:
+            r = Planner(model, trim, b, settings, progress=progress, ipopt_options=ipopt_options).solve(
+                target_altitude, raise_on_failure=True)
+        except PlanError as exc:
+            cands.append({"duration_s": b * T, "success": False, "status": exc.status, "cost": None})
+            last_err = exc
+            continue
+        cands.append({"duration_s": b * T, "success": True, "status": r.status, "cost": r.cost})
+        if best is None or r.cost < best.cost:
+            best = r
+    if best is None:
+        if raise_on_failure:
+            raise last_err
+        return last_err.result
+    if free_durations is not None:
+        best = PlanResult(**{**best.__dict__, "info": {**best.info, "free_time_candidates": cands,
+                                                        "chosen_duration_s": float(best.t_s[-1])}})
+    return best

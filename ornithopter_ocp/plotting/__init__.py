@@ -1,0 +1,14 @@
+"""Figures. Every ``plot_*(result, ax=None)`` returns the matplotlib Figure; matplotlib is imported lazily.
+
+Plotting never computes physics: it reads result objects only.
+"""
+
+from .aero import plot_mass_properties, plot_phase_curves, plot_sweep_maps
+from .common import save_figure
+from .flight import plot_levelup, plot_trajectory
+from .trim_modes import (plot_branches, plot_exponent_continuation, plot_mode_growth, plot_mode_shapes,
+                         plot_multipliers, plot_trim_curve)
+
+__all__ = ["plot_sweep_maps", "plot_phase_curves", "plot_mass_properties", "plot_trajectory", "plot_trim_curve",
+           "plot_branches", "plot_multipliers", "plot_exponent_continuation", "plot_mode_shapes", "plot_mode_growth",
+           "plot_levelup", "save_figure"]

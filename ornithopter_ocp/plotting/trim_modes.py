@@ -1,0 +1,201 @@
+"""Figures of trims and their stability: trim curve, branch diagram, Floquet multipliers and modes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .common import new_axes, plt
+
+__all__ = ["plot_trim_curve", "plot_branches", "plot_multipliers", "plot_exponent_continuation",
+           "plot_mode_shapes", "plot_mode_growth"]
+
+
+def _segments(x, ys, jump):
+    """Split a curve where consecutive points jump by more than ``jump`` (another branch): no line across."""
+    x = np.asarray(x, float)
+    cuts = [0]
+    for k in range(1, x.size):
+        if any(abs(y[k] - y[k - 1]) > jump[i] for i, y in enumerate(ys)):
+            cuts.append(k)
+    cuts.append(x.size)
+    return [slice(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+
+
+def plot_trim_curve(result, axes=None):
+    """Tail pitch, mean angle of attack, flapping frequency and power against mean airspeed.
+
+    Points that did not trim are marked and never joined; a jump between neighbouring trims (another
+    branch) breaks the line.
+
+    Parameters
+    ----------
+    result : dict
+        As written to ``trim_curve.json`` (``points`` with ``mean_airspeed_mps``, ``tail_pitch_deg``,
+        ``mean_alpha_deg``, ``frequency_hz``, ``mean_power_W``, ``success``).
+    axes : array of 4 Axes, optional
+    """
+    if axes is None:
+        fig, axes = plt().subplots(2, 2, figsize=(9.5, 6.2), sharex=True, constrained_layout=True)
+        axes = axes.ravel()
+    fig = axes[0].figure
+    pts = sorted(result["points"], key=lambda p: p["target_airspeed_mps"])
+    ok = [p for p in pts if p["success"]]
+    bad = [p for p in pts if not p["success"]]
+    keys = ("tail_pitch_deg", "mean_alpha_deg", "frequency_hz", "mean_power_W")
+    v = [p["mean_airspeed_mps"] for p in ok]
+    cols = [[p[k] for p in ok] for k in keys]
+    segs = _segments(v, [cols[0], cols[2]], jump=(3.0, 2.0)) if ok else []
+    for ax, key, col, label in zip(axes, keys, cols, ("tail pitch [deg]", "mean angle of attack [deg]",
+                                                      "flapping frequency [Hz]", "mean input power [W]")):
+        for sl in segs:
+            ax.plot(v[sl], col[sl], "o-", ms=4, color="C0")
+        for p in bad:
+            ax.axvline(p["target_airspeed_mps"], color="r", ls=":", lw=1)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[2:]:
+        ax.set_xlabel("mean airspeed [m/s]")
+    if bad:
+        axes[0].set_title(f"red: not trimmed at {[p['target_airspeed_mps'] for p in bad]} m/s", fontsize=9)
+    fig.suptitle("Level-flight trim curve (free tail pitch and flapping frequency)")
+    return fig
+
+
+def plot_branches(result, axes=None):
+    """Branch diagram: mean climb rate and mean airspeed of the periodic orbits against the continued
+    parameter; stable parts solid, unstable dashed, folds and the level-flight trims marked.
+
+    Parameters
+    ----------
+    result : BranchResult
+    axes : two Axes, optional
+    """
+    if axes is None:
+        fig, axes = plt().subplots(2, 1, figsize=(8, 6.4), sharex=True, constrained_layout=True)
+    fig = axes[0].figure
+    scale, unit = (180 / math.pi, "deg") if result.parameter_unit == "rad" else (1.0, result.parameter_unit)
+    pts = result.points
+    x = np.array([p.value for p in pts]) * scale
+    climb = np.array([p.mean_climb_rate for p in pts])
+    speed = np.array([p.mean_airspeed for p in pts])
+    stable = np.array([p.stable for p in pts])
+    for ax, y, lab in ((axes[0], climb, "mean climb rate [m/s]"), (axes[1], speed, "mean airspeed [m/s]")):
+        for k in range(len(pts) - 1):
+            ax.plot(x[k:k + 2], y[k:k + 2], "-" if stable[k] and stable[k + 1] else "--", color="C0", lw=1.4)
+        for f in result.folds:
+            ax.plot(f.value * scale, f.mean_climb_rate if ax is axes[0] else f.mean_airspeed, "ks", ms=7, mfc="none")
+        for t in result.trims:
+            ax.plot(t.value * scale, 0.0 if ax is axes[0] else t.trim.means["airspeed"],
+                    "o", color="C2" if t.stable else "C3", ms=8)
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axes[0].axhline(0.0, color="k", lw=0.8)
+    axes[1].set_xlabel(f"{result.parameter} [{unit}]")
+    axes[0].plot([], [], "-", color="C0", label="stable orbit")
+    axes[0].plot([], [], "--", color="C0", label="unstable orbit")
+    axes[0].plot([], [], "ks", mfc="none", label="fold")
+    axes[0].plot([], [], "o", color="C2", label="level trim (stable)")
+    axes[0].plot([], [], "o", color="C3", label="level trim (unstable)")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title(f"periodic orbits continued in {result.parameter}")
+    return fig
+
+
+def plot_multipliers(result, ax=None):
+    """Floquet multipliers in the complex plane with the unit circle.
+
+    Parameters
+    ----------
+    result : FloquetResult
+    ax : Axes, optional
+    """
+    fig, ax = new_axes(ax, figsize=(5.2, 5.2))
+    th = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(np.cos(th), np.sin(th), "k-", lw=0.8, label="unit circle")
+    mu = np.asarray(result.multipliers)
+    ax.plot(mu[:result.trivial].real, mu[:result.trivial].imag, "ks", mfc="none", ms=9,
+            label=f"trivial ({result.trivial}, exactly 1)")
+    for m in result.modes:
+        z = m.multiplier
+        ax.plot([z.real, z.real], [z.imag, -z.imag], "o", ms=7, label=f"{m.label}: |mu| = {abs(z):.4f}")
+    ax.axhline(0, color="grey", lw=0.5)
+    ax.axvline(0, color="grey", lw=0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re mu")
+    ax.set_ylabel("Im mu")
+    ax.set_title(f"Floquet multipliers (T = {result.orbit.period_s:.4g} s)")
+    ax.legend(fontsize=7, loc="lower left")
+    return fig
+
+
+def plot_exponent_continuation(result, ax=None):
+    """Floquet exponents along the amplitude homotopy (0 = no flapping, 1 = the trim), each labelled with
+    its mode, with the eigenvalues of the cycle-averaged linear model at the trim."""
+    fig, ax = new_axes(ax, figsize=(6.8, 4.6))
+    cont = result.continuation
+    if not cont or "scale" not in cont:
+        ax.text(0.5, 0.5, "continuation not run (verify=False)", ha="center", transform=ax.transAxes)
+        return fig
+    s = np.asarray(cont["scale"])
+    ex = np.array([[complex(a, b) for a, b in row] for row in cont["exponents"]])
+    T = result.orbit.period_s
+    for i in range(ex.shape[1]):
+        if ex[-1, i].imag < -1e-9:
+            continue
+        mu = np.exp(ex[-1, i] * T)
+        label = min(result.modes, key=lambda m: abs(m.multiplier - mu)).label if result.modes else f"exponent {i}"
+        line, = ax.plot(s, ex[:, i].real, "-o", ms=3, label=f"{label}: Re lambda")
+        ax.plot(s, ex[:, i].imag, "--s", ms=3, color=line.get_color(), label=f"{label}: Im lambda")
+    for v in result.averaged_eigenvalues:
+        if v.imag >= 0:
+            ax.plot([1.0], [v.real], "k*", ms=10)
+            ax.plot([1.0], [v.imag], "kx", ms=9)
+    ax.plot([], [], "k*", label="cycle-averaged model: Re")
+    ax.plot([], [], "kx", label="cycle-averaged model: Im")
+    ax.set_xlabel("flapping and twist amplitude / trim value [-]")
+    ax.set_ylabel("exponent [1/s]")
+    ax.set_title("branch cross-check: continuation from zero flapping")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    return fig
+
+
+def plot_mode_shapes(result, ax=None):
+    """Mode shapes by state, each in its characteristic scale (an equivalent speed), normalised to 1."""
+    fig, ax = new_axes(ax)
+    names = list(result.modes[0].shape) if result.modes else []
+    width = 0.8 / max(1, len(result.modes))
+    for i, m in enumerate(result.modes):
+        v = np.abs(m.shape_vector)
+        v = v / v.max()
+        ax.bar(np.arange(len(names)) + i * width, v, width, label=m.label)
+    ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2)
+    ax.set_xticklabels(names)
+    ax.set_ylabel("relative magnitude [-]")
+    ax.set_title("mode shapes (eigenvectors of the monodromy)")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def plot_mode_growth(result, ax=None):
+    """Perturbation responses: the modal component of a nonlinear flight once per period, against |mu|^k."""
+    fig, ax = new_axes(ax)
+    shown = False
+    for m in result.modes:
+        if not m.simulated_amplitude:
+            continue
+        shown = True
+        k = np.arange(len(m.simulated_amplitude))
+        line, = ax.semilogy(k, m.simulated_amplitude, "o", label=f"{m.label}: simulated")
+        ax.semilogy(k, abs(m.multiplier) ** k, "-", color=line.get_color(),
+                    label=f"|mu|^k, |mu| = {abs(m.multiplier):.5f} (sim {m.growth_per_period_simulated:.5f})")
+    if not shown:
+        ax.text(0.5, 0.5, "growth check not run (verify=False)", ha="center", transform=ax.transAxes)
+    ax.set_xlabel("periods k")
+    ax.set_ylabel("modal amplitude / initial [-]")
+    ax.set_title("nonlinear flight from the perturbed trim orbit")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    return fig

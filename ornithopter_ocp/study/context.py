@@ -1,0 +1,114 @@
+"""What every stage of a study receives and returns.
+
+A stage is a function ``stage(ctx) -> StageResult``: it reads the scenario and the vehicle from the
+:class:`StudyContext`, takes upstream results from ``ctx.value(name)`` (computed in this run, or reloaded
+from their verified files when the stage was up to date), computes with the library, writes its files
+through :meth:`StudyContext.write_json` / :meth:`StudyContext.save_figure` and returns the library result
+it produced, so that the next stage receives it instead of recomputing it.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from .io import RunLog, file_sha256, write_stable_json
+from .scenario import Scenario
+
+__all__ = ["StudyContext", "StageResult", "Stage"]
+
+
+@dataclass
+class StageResult:
+    """What a stage produced: a summary line, its files (name -> SHA-256), its data and its library value."""
+
+    name: str
+    summary: str
+    files: dict = field(default_factory=dict)
+    data: dict = field(default_factory=dict)
+    value: Any = None
+    exit_code: int = 0  #: 2 when the stage's main result failed its checks (the files are still written)
+
+
+@dataclass(frozen=True)
+class Stage:
+    """A stage of a study: its name, the scenario sections its inputs hash covers, its files, how to run it
+    and how to reload its value from its files."""
+
+    name: str
+    sections: tuple
+    files: tuple
+    run: Callable[["StudyContext"], StageResult]
+    load: Callable[["StudyContext"], Any] | None = None
+    needs: tuple = ()
+
+
+class StudyContext:
+    """The scenario, the vehicle, the model, the output folder and the results handed between stages.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    out : path
+        Output folder (checked writable before any computation).
+    stream : file
+        Where progress lines go.
+    progress : bool
+        Show progress bars.
+    """
+
+    def __init__(self, scenario: Scenario, out: str | Path, *, stream=None, progress: bool = True):
+        self.scenario = scenario
+        self.out = Path(out)
+        self.stream = stream or sys.stdout
+        self.progress = progress
+        self.vehicle = scenario.vehicle()
+        self._model = None
+        self.values: dict[str, Any] = {}
+        self.log = RunLog(self.out)
+        self.loaders: dict[str, Callable] = {}
+        self.files: dict[str, str] = {}
+
+    @property
+    def model(self):
+        """The vehicle's model (built once)."""
+        if self._model is None:
+            from ..dynamics import build_model
+
+            self._model = build_model(self.vehicle)
+        return self._model
+
+    def say(self, msg: str) -> None:
+        """A progress line."""
+        print(msg, file=self.stream, flush=True)
+
+    def value(self, name: str):
+        """The value of an upstream stage (reloaded from its files when it was not run in this process)."""
+        if name not in self.values:
+            loader = self.loaders.get(name)
+            if loader is None:
+                raise KeyError(f"stage {name!r} has produced no value in this study")
+            self.values[name] = loader(self)
+        return self.values[name]
+
+    def write_json(self, name: str, data: dict) -> str:
+        """Write ``out/name`` deterministically (wall times to the run log); returns its SHA-256."""
+        digest = write_stable_json(self.out / name, data, self.log)
+        self.files[name] = digest
+        return digest
+
+    def save_figure(self, fig, name: str) -> str:
+        """Save a figure to ``out/name``; returns its SHA-256."""
+        from ..plotting import save_figure
+
+        save_figure(fig, self.out / name)
+        digest = file_sha256(self.out / name)
+        self.files[name] = digest
+        return digest
+
+    def take_files(self) -> dict:
+        """The files written since the last call (name -> SHA-256)."""
+        out, self.files = self.files, {}
+        return out

@@ -1,0 +1,89 @@
+"""Writing a study's results: deterministic tracked files, volatile numbers in an untracked run log.
+
+Result files that the repository tracks must not change when nothing but the machine's speed changed:
+every key that holds a wall time or a machine path (:data:`VOLATILE`) is moved out of a JSON result into
+the run log (``run_log.json``, not tracked) before the file is written. Each written file's SHA-256 is
+returned, for the manifest that later runs check before trusting a file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+from ..results import atomic_write_bytes, to_jsonable
+
+__all__ = ["VOLATILE", "stable_json", "write_stable_json", "file_sha256", "RunLog"]
+
+#: key suffixes and names that hold wall times or machine paths
+VOLATILE = ("_time_s", "time_per_iteration_s", "timings_s", "wall_time_s", "compile", "compile_message",
+            "vehicle_file", "source", "solve_to_flight_time_ratio", "message_compile", "seconds")
+
+
+def _volatile(key: str) -> bool:
+    return any(key == v or key.endswith(v) for v in VOLATILE)
+
+
+def split_volatile(data: Any, path: str = "") -> tuple[Any, dict]:
+    """(data without volatile keys, {dotted.path: value} of what was removed)."""
+    removed: dict = {}
+    if isinstance(data, dict):
+        out = {}
+        for k, v in data.items():
+            p = f"{path}.{k}" if path else str(k)
+            if _volatile(str(k)):
+                removed[p] = v
+                continue
+            out[k], more = split_volatile(v, p)
+            removed.update(more)
+        return out, removed
+    if isinstance(data, list):
+        out = []
+        for i, v in enumerate(data):
+            o, more = split_volatile(v, f"{path}[{i}]")
+            out.append(o)
+            removed.update(more)
+        return out, removed
+    return data, removed
+
+
+def stable_json(data: dict) -> tuple[bytes, dict]:
+    """The file's bytes (volatile keys removed, sorted layout) and the removed values."""
+    clean, removed = split_volatile(to_jsonable(data))
+    return (json.dumps(clean, indent=1, sort_keys=True) + "\n").encode("utf-8"), removed
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+class RunLog:
+    """The untracked record of one run: wall times, machine paths, compile messages (``run_log.json``)."""
+
+    def __init__(self, out: Path):
+        self.path = Path(out) / "run_log.json"
+        self.entries: dict[str, Any] = {}
+
+    def add(self, name: str, values: dict) -> None:
+        """Record ``values`` under ``name`` (merged)."""
+        self.entries.setdefault(name, {}).update(to_jsonable(values))
+
+    def write(self) -> None:
+        """Write it atomically."""
+        atomic_write_bytes(self.path, (json.dumps(self.entries, indent=1, sort_keys=True) + "\n").encode())
+
+
+def write_stable_json(path: str | Path, data: dict, log: RunLog | None = None) -> str:
+    """Write a result file without its volatile keys (logged instead); returns the file's SHA-256."""
+    raw, removed = stable_json(data)
+    atomic_write_bytes(path, raw)
+    if log is not None and removed:
+        log.add(Path(path).name, removed)
+    return hashlib.sha256(raw).hexdigest()

@@ -1,0 +1,177 @@
+"""``ornithopter-ocp reproduce``: every stage of a study in order, resumable, verified.
+
+Each stage records in ``<out>/manifest.json`` a hash of its inputs (the vehicle file's content, the
+scenario sections it reads, the quick flag) and the SHA-256 of every file it wrote. A stage is skipped
+only when its inputs are unchanged and every one of its files exists with that content; a missing,
+truncated or edited file is recomputed with a message naming it, and a malformed manifest is rebuilt.
+Files are written atomically and the manifest is updated only after a stage finished, so a Ctrl-C
+(exit 130) records nothing as done and never leaves a partial file in place of a complete one. Wall
+times and machine paths go to the untracked ``run_log.json``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+from pathlib import Path
+
+from ..results import atomic_write_bytes
+from .context import StudyContext
+from .io import file_sha256
+from .report import write_report
+from .scenario import load_scenario
+
+__all__ = ["reproduce", "STAGES", "stage_plan"]
+
+#: manifest format
+MANIFEST_VERSION = 2
+
+
+def stage_plan():
+    """The stages in order."""
+    from .stages_aero import MASS, SWEEP
+    from .stages_flight import LEVELUP, SIMULATE
+    from .stages_modes import MODES
+    from .stages_trim import CALIBRATION, TRIM, TRIM_CURVE
+
+    plan = [SWEEP, CALIBRATION, TRIM, TRIM_CURVE, MODES, MASS, SIMULATE, LEVELUP]
+    for extra in ("stages_branches:BRANCHES", "stages_sensitivity:SENSITIVITY", "stages_control:STABILIZE",
+                  "stages_design:DESIGN"):
+        mod, name = extra.split(":")
+        try:
+            module = __import__(f"{__package__}.{mod}", fromlist=[name])
+        except ImportError:
+            continue
+        plan.append(getattr(module, name))
+    return plan
+
+
+STAGES = ("sweep", "calibration", "trim", "trim_curve", "modes", "mass", "simulate", "levelup")
+
+
+def _hash(*parts) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(json.dumps(p, sort_keys=True, default=str).encode())
+    return h.hexdigest()[:16]
+
+
+def _read_manifest(path: Path, say) -> dict:
+    if not path.exists():
+        return {"version": MANIFEST_VERSION, "stages": {}}
+    try:
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict) or data.get("version") != MANIFEST_VERSION or \
+                not isinstance(data.get("stages"), dict):
+            raise ValueError("not a manifest of this version")
+        return data
+    except (ValueError, OSError, UnicodeDecodeError) as exc:
+        say(f"{path}: malformed manifest ({exc}); rebuilding it (every stage reruns)")
+        return {"version": MANIFEST_VERSION, "stages": {}}
+
+
+def _up_to_date(out: Path, rec: dict, key: str, files: tuple, say) -> bool:
+    if rec.get("inputs_hash") != key:
+        return False
+    hashes = rec.get("files", {})
+    for f in files:
+        p = out / f
+        if not p.exists():
+            say(f"  {p} is missing: recomputing")
+            return False
+        if hashes.get(f) != file_sha256(p):
+            say(f"  {p} does not match the manifest (truncated or edited?): recomputing")
+            return False
+    return True
+
+
+def check_output_folder(out: Path) -> None:
+    """Raise ``ValueError`` naming the folder unless it is (or can be made) a writable folder."""
+    if str(out) == "":
+        raise ValueError("--out ''; expected an output folder")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out}: exists and is not a folder; expected an output folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_probe"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise ValueError(f"--out {out}: cannot write there ({exc.strerror}); expected a writable folder") from exc
+
+
+def reproduce(out: str | Path = "results", *, config: str | Path | None = None, scenario: str | Path | None = None,
+              force: bool = False, quick: bool = False, stream=None, progress: bool = True,
+              only=None) -> int:
+    """Run the study's stages into ``out``; returns a process exit code (0: every stage verified, 2: some
+    stage's main result failed its checks; its files are written and the report says so).
+
+    Parameters
+    ----------
+    out : path
+        Output folder (checked writable first).
+    config : path, optional
+        A vehicle file replacing the scenario's.
+    scenario : path, optional
+        The scenario (the shipped ``problems/paper.toml`` by default).
+    force : bool
+        Rerun stages even if up to date.
+    quick : bool
+        The scenario's ``[quick]`` overrides (for tests); part of every stage's input hash.
+    stream : file, optional
+        Where progress lines go (stdout by default).
+    progress : bool
+        Progress bars.
+    only : sequence of str, optional
+        Run only these stages (and load the values of the others from their files).
+    """
+    stream = stream or sys.stdout
+    out = Path(out)
+    check_output_folder(out)
+    scen = load_scenario(scenario, quick=quick)
+    if config is not None:
+        from dataclasses import replace
+
+        from ..vehicle import load_vehicle
+
+        load_vehicle(config)
+        scen = replace(scen, vehicle_path=Path(config))
+    ctx = StudyContext(scen, out, stream=stream, progress=progress)
+    say = ctx.say
+    manifest_path = out / "manifest.json"
+    manifest = _read_manifest(manifest_path, say)
+    vehicle_text = Path(scen.vehicle_path).read_text()
+    plan = stage_plan()
+    code = 0
+    for stage in plan:
+        if stage.load is not None:
+            ctx.loaders[stage.name] = stage.load
+    for i, stage in enumerate(plan, start=1):
+        key = _hash(vehicle_text, scen.stage_inputs(*stage.sections), {"quick": quick, "stage": stage.name})
+        rec = manifest["stages"].get(stage.name, {})
+        prefix = f"[{i}/{len(plan)}] {stage.name}"
+        if only is not None and stage.name not in only:
+            continue
+        if not force and _up_to_date(out, rec, key, stage.files, say):
+            say(f"{prefix}: up to date (skipped; --force reruns)")
+            if rec.get("exit_code", 0):
+                code = 2
+            continue
+        say(f"{prefix}: running")
+        t0 = time.perf_counter()
+        result = stage.run(ctx)
+        dt = time.perf_counter() - t0
+        ctx.values[stage.name] = result.value
+        say(result.summary)
+        say(f"{prefix}: {'done' if result.exit_code == 0 else 'done, with a failed check'} in {dt:.1f} s")
+        code = max(code, result.exit_code)
+        manifest["stages"][stage.name] = {"inputs_hash": key, "files": result.files, "quick": quick,
+                                          "exit_code": result.exit_code}
+        ctx.log.add("stages", {stage.name: {"seconds": dt}})
+        atomic_write_bytes(manifest_path, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+    write_report(out, ctx.scenario)
+    ctx.log.write()
+    say(f"report -> {out / 'REPORT.md'}")
+    return code

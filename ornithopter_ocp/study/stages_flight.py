@@ -1,0 +1,103 @@
+"""Flight stages: a simulation from level flight, and the level-up manoeuvre (paper Fig. 9)."""
+
+from __future__ import annotations
+
+import math
+
+from ..maneuver import replay
+from ..planner import PlanError, plan_altitude_change
+from .context import Stage, StageResult, StudyContext
+
+__all__ = ["SIMULATE", "LEVELUP", "simulate_flight"]
+
+
+def simulate_flight(ctx: StudyContext, *, tail_pitch: float, duration: float, airspeed: float, alpha: float,
+                    altitude: float, tail_steps=(), method: str = "rk4", steps_per_period: int = 64, name="simulation"):
+    """Fly from level flight (SI inputs); writes ``<name>.json``, ``.csv``, ``.png``; returns (summary, data)."""
+    from ..plotting import plot_trajectory
+    from ..results import write_csv
+    from ..simulate import simulate, simulate_cvodes
+    from ..tail_schedule import TailSchedule
+    from .io import file_sha256
+
+    model = ctx.model
+    x0 = model.start_state(airspeed=airspeed, alpha=alpha, altitude=altitude)
+    if tail_steps:
+        times, vals = zip(*tail_steps)
+        sched = TailSchedule.steps(tail_pitch, times, vals)
+        label = (f"tail pitch {math.degrees(tail_pitch):g} deg, then "
+                 + ", ".join(f"{math.degrees(v):g} deg from {tt:g} s" for tt, v in tail_steps))
+    else:
+        sched = TailSchedule.constant(tail_pitch)
+        label = f"tail pitch {math.degrees(tail_pitch):g} deg"
+    if method == "rk4":
+        res = simulate(model, x0, duration, sched, None, steps_per_period=steps_per_period)
+    else:
+        res = simulate_cvodes(model, x0, duration, sched, None)
+    data = res.to_json()
+    ctx.write_json(f"{name}.json", data)
+    write_csv(ctx.out / f"{name}.csv", res.CSV_COLUMNS, res.csv_rows())
+    ctx.files[f"{name}.csv"] = file_sha256(ctx.out / f"{name}.csv")
+    ctx.save_figure(plot_trajectory(res, label=label), f"{name}.png")
+    alt = res.outputs["altitude"]
+    summary = (f"{name} ({res.method}, {duration:g} s) -> {ctx.out}: altitude {alt[0]:.2f} -> {alt[-1]:.2f} m "
+               f"(min {alt.min():.2f}, max {alt.max():.2f}), airspeed {res.outputs['airspeed'][-1]:.2f} m/s, pitch "
+               f"{math.degrees(res.x[-1, 2]):.1f} deg at the end")
+    ctx.log.add(name, {"wall_time_s": res.wall_time_s})
+    return summary, data
+
+
+def _simulate(ctx: StudyContext) -> StageResult:
+    s, t = ctx.scenario.simulate, ctx.scenario.trim
+    summary, data = simulate_flight(ctx, tail_pitch=s.tail_pitch, duration=s.duration_s, airspeed=s.airspeed_mps,
+                                    alpha=s.alpha, altitude=t.altitude_m)
+    return StageResult("simulate", summary, ctx.take_files(), data, data)
+
+
+def _levelup(ctx: StudyContext) -> StageResult:
+    from ..plotting import plot_levelup
+
+    lv = ctx.scenario.levelup
+    trim = ctx.value("trim")["paper"]
+    model = ctx.model
+    rp = replay(model, trim, steps_deg=[math.degrees(v) for v in lv.replay_steps], times=lv.step_times_s,
+                duration=lv.duration_s, target_altitude=lv.target_altitude_m)
+    try:
+        op = plan_altitude_change(model, trim, target_altitude=lv.target_altitude_m, duration=lv.duration_s,
+                                  progress=ctx.stream if ctx.progress else None)
+        failure = None
+    except PlanError as exc:  # reported in the JSON, the summary and the report, and the exit code
+        op, failure = exc.result, str(exc)
+    h0 = float(model.altitude_of(trim.x0))
+    data = {"x0": trim.x0, "p": trim.p, "param_names": list(trim.param_names), "trim_tail_pitch_rad": trim.tail_pitch,
+            "start_altitude_m": h0, "target_altitude_m": lv.target_altitude_m,
+            "paper": {"start_altitude_m": ctx.scenario.trim.altitude_m, "final_altitude_m": lv.target_altitude_m,
+                      "step_times_s": list(lv.step_times_s)},
+            "replay": rp.to_json(), "optimal": op.to_json(), "optimal_failure": failure}
+    ctx.write_json("levelup.json", data)
+    ctx.save_figure(plot_levelup(rp, op, target_altitude=lv.target_altitude_m), "levelup.png")
+    if failure:
+        return StageResult("levelup", f"level-up -> {ctx.out}: optimal manoeuvre NOT verified: {failure}",
+                           ctx.take_files(), data, {"replay": rp, "optimal": op}, 2)
+    v = op.verification
+    summary = (f"level-up -> {ctx.out}: replay ends at {rp.altitude[-1]:.2f} m (max {rp.altitude.max():.2f}), cost "
+               f"{rp.cost:.4g}; optimal ends at {op.altitude[-1]:.3f} m, cost {op.cost:.4g}, {op.record.iterations} "
+               f"IPOPT iterations; CVODES re-flight: final altitude {v['final_altitude_m']:.3f} m, terminal orbit "
+               f"{v['terminal_periodicity_residual']:.1e}, tail-pitch variation in the final second "
+               f"{v['tail_pitch_total_variation_final_second_deg']:.2f} deg")
+    ctx.log.add("levelup", {"solve_time_s": op.record.solve_time_s, "build_time_s": op.record.build_time_s})
+    return StageResult("levelup", summary, ctx.take_files(), data, {"replay": rp, "optimal": op})
+
+
+def _load_json(name: str):
+    def load(ctx: StudyContext):
+        from ..results import read_json
+
+        return read_json(ctx.out / name)
+    return load
+
+
+SIMULATE = Stage("simulate", ("simulate", "trim"), ("simulation.json", "simulation.csv", "simulation.png"),
+                 _simulate, _load_json("simulation.json"))
+LEVELUP = Stage("levelup", ("trim", "levelup"), ("levelup.json", "levelup.png"), _levelup, _load_json("levelup.json"),
+                needs=("trim",))
