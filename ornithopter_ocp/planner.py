@@ -211,9 +211,10 @@ class Planner:
                                   progress_every, progress)
         # MUMPS' automatic ordering: METIS (the trims' choice) gave 10x slower and unreliable steps here
         # from the LQ guess the barrier starts small and decreases monotonically (measured: 9-10 iterations
-        # against 14-24 with the adaptive strategy from mu = 0.1)
+        # against 14-24 with the adaptive strategy from mu = 0.1); feasible plans converge in under 20
+        # iterations, so 50 is a generous cap that makes an unreachable target fail in seconds, not minutes
         opts = dict(IPOPT_DEFAULTS, mumps_pivot_order=7, tol=1e-6, constr_viol_tol=1e-8, acceptable_tol=1e-4,
-                    max_iter=200, mu_strategy="monotone", mu_init=1e-5)
+                    max_iter=50, mu_strategy="monotone", mu_init=1e-5)
         opts.update(ipopt_options or {})
         self.solver = ca.nlpsol("planner", "ipopt", {"x": nlp.z, "p": nlp.par, "f": nlp.f_scaled, "g": g},
                                 {"ipopt": opts, "print_time": False, "error_on_fail": False, "hess_lag": hess,
@@ -351,11 +352,29 @@ class Planner:
         if not result.success and raise_on_failure:
             raise PlanError(f"altitude change {h0:g} -> {target_altitude:g} m in {self.duration:g} s "
                             f"({self.beats} wingbeats)", result.record.describe(), record.iterations, residuals,
-                            result, f"The target may be unreachable within the tail-pitch range "
-                            f"(+/-{math.degrees(self.settings.tail_range):g} deg) and rate limit "
-                            f"({math.degrees(self.settings.rate_limit):g} deg/s) in this time: try a longer "
-                            "duration or a smaller altitude change")
+                            result, self._advice(float(target_altitude) - h0))
         return result
+
+    def _advice(self, change: float) -> str:
+        """Why a plan may have failed: the required mean climb rate against the steady climb rates the tail
+        range allows (periodic orbits at fixed tail pitch, climb rate free)."""
+        from .trim import COARSE_MESH, TrimProblem
+
+        need = change / self.duration
+        s = self.settings
+        rates = []
+        prob = TrimProblem(self.model, free=(), targets=(), mesh=COARSE_MESH)
+        for frac in (-1.0, -0.5, 0.5, 1.0):
+            r = prob.solve((), p=self.trim.p, tail_pitch=self.trim.tail_pitch + frac * s.tail_range,
+                           altitude=float(self.model.altitude_of(self.trim.x0)), guess=self.trim, check=False,
+                           raise_on_failure=False)
+            if r.record.converged:
+                rates.append(r.means["climb_rate"])
+        span = (f"steady flight at fixed tail pitch within the range climbs at {min(rates):+.3f} to {max(rates):+.3f} m/s"
+                if rates else "no steady orbit was found at the ends of the tail range")
+        return (f"The manoeuvre needs a mean climb rate of {need:+.3f} m/s; {span}. The target may be unreachable "
+                f"within the tail-pitch range (+/-{math.degrees(s.tail_range):g} deg) and rate limit "
+                f"({math.degrees(s.rate_limit):g} deg/s) in this time: try a longer duration or a smaller change")
 
     def _result(self, z, cost, record, target, h0) -> PlanResult:
         nlp = self.nlp

@@ -100,8 +100,9 @@ def plot_levelup(replay, optimal, axes=None, *, target_altitude: float | None = 
         axes[3].plot(res.t, np.degrees(res.theta), lw=0.6, label=res.name)
         if res.interpolation == "zoh":
             axes[4].step(res.t, np.degrees(res.tail_pitch), where="post", label=res.name)
-        else:
-            axes[4].plot(res.t, np.degrees(res.tail_pitch), label=res.name)
+        else:  # a plan: its knots, linear between them
+            t_k = getattr(res, "t_s", res.t)
+            axes[4].plot(t_k, np.degrees(res.tail_pitch), label=res.name)
     if target_altitude is not None:
         for ax in (axes[0], axes[1]):
             ax.axhline(target_altitude, color="k", ls=":", lw=0.8)
