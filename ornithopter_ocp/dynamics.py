@@ -52,7 +52,7 @@ def reference_speed(vehicle: Vehicle) -> float:
     return math.sqrt(2.0 * vehicle.weight / (vehicle.air.density * vehicle.wing.area * REFERENCE_LIFT_COEFFICIENT))
 
 
-def describe(vehicle: Vehicle) -> ModelDescription:
+def describe(vehicle: Vehicle, *, wind: bool = False) -> ModelDescription:
     """States, control, parameters and outputs of the longitudinal model, with units and bounds.
 
     Bounds of the states are the model's envelope (upright, forward flight: |theta| < 90 deg, u > 0.5 m/s);
@@ -79,6 +79,9 @@ def describe(vehicle: Vehicle) -> ModelDescription:
         Variable(name="q", unit="rad/s", description="pitch rate (nose-up +)", scale=1.0 / gyration),
     )
     controls = (bounded("tail_pitch", "rad", "tail pitch, trailing edge up +", 0.1),)
+    if wind:
+        controls += (Variable(name="wind_x", unit="m/s", description="wind velocity, inertial, forward +"),
+                     Variable(name="wind_z", unit="m/s", description="wind velocity, inertial, down +"))
     params = (
         bounded("frequency", "Hz", "flapping frequency", vehicle.flapping.frequency),
         bounded("amplitude", "rad", "flapping amplitude theta1_max", 0.5),
@@ -338,7 +341,7 @@ class Model:
 
 def build_model(config: Vehicle | str | None = None, *, strips: int | None = None,
                 schedule: FlappingSchedule = SINUSOID, aerodynamics: bool = True, gravity: bool = True,
-                lumping: str = "strips") -> Model:
+                lumping: str = "strips", wind: bool = False) -> Model:
     """Build the longitudinal multi-body model.
 
     Parameters
@@ -353,6 +356,9 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
         Switch the aerodynamic forces / gravity off (for the conservation checks).
     lumping : {"strips", "midspan"}
         Where the wing forces act (see :func:`ornithopter_ocp.aero.extended.extended_wing_loads`).
+    wind : bool
+        Add the wind velocity (inertial ``wind_x`` forward +, ``wind_z`` down +, [m/s]) as two more controls
+        after the tail pitch: the aerodynamics then see the velocity relative to the moving air (gusts).
 
     Returns
     -------
@@ -361,10 +367,16 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
     vehicle = config if isinstance(config, Vehicle) else load_vehicle(config)
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", 6)
-    u = ca.SX.sym("u")
+    u = ca.SX.sym("u", 3 if wind else 1)
     p = ca.SX.sym("p", len(PARAM_NAMES))
-    f, amp, tw, psi, inc, xcg = (p[i] for i in range(len(PARAM_NAMES)))
-    theta, ub, wb, q = x[2], x[3], x[4], x[5]
+    f, amp, tw, psi, inc, xcg = (p[PARAM_NAMES.index(n)] for n in PARAM_NAMES)
+    theta, ub_in, wb_in, q = (x[STATE_NAMES.index(n)] for n in ("theta", "u", "w", "q"))
+    delta = u[0]
+    if wind:  # the velocity relative to the air, in body axes
+        air = ca.mtimes(_rot(theta).T, ca.vertcat(u[1], u[2]))
+        ub, wb = ub_in - air[0], wb_in - air[1]
+    else:
+        ub, wb = ub_in, wb_in
     g = vehicle.air.gravity if gravity else 0.0
 
     # --- Lagrangian in the generalised coordinates of the hinge ---------------------------------
@@ -376,7 +388,7 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
     phid = schedule.angle(t, f, amp, 1)
     kinetic = 0.0
     potential = 0.0
-    for part in parts(vehicle, phi, u, xcg):
+    for part in parts(vehicle, phi, delta, xcg):
         rx, ry, rz = part.position
         rel = [ca.jacobian(c_, t) * 1.0 if isinstance(c_, ca.SX) else 0.0 for c_ in (rx, ry, rz)]
         vx = v_body[0] + qd[2] * rz + rel[0]
@@ -397,7 +409,7 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
         cn = normal_force_interpolant(vehicle.aero.normal_force_coefficient_90)
         wing = extended_wing_loads(vehicle, strips_of(vehicle, strips), schedule, t, ub, wb, q, f, amp, tw, psi, inc,
                                    lumping=lumping, cn_table=cn)
-        tail = tail_loads(vehicle, ub, wb, q, u, cn_table=cn)
+        tail = tail_loads(vehicle, ub, wb, q, delta, cn_table=cn)
         body = body_loads(vehicle, ub, wb, q, xcg)
         fxb = wing["force_x"] + tail["force_x"] + body["force_x"]
         fzb = wing["force_z"] + tail["force_z"] + body["force_z"]
@@ -405,11 +417,11 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
         aero_out = [fxb, fzb, moment, wing["lift"], wing["thrust"], wing["power"], tail["alpha"]]
     else:
         fxb = fzb = moment = ca.SX(0.0)
-        aero_out = [ca.SX(0.0)] * 6 + [tail_loads(vehicle, ub, wb, q, u)["alpha"]]
+        aero_out = [ca.SX(0.0)] * 6 + [tail_loads(vehicle, ub, wb, q, delta)["alpha"]]
 
     # --- substitute the state: qd = R(theta) (u, w), theta_dot = q ----------------------------------
     R_x = _rot(theta)
-    qd_x = ca.vertcat(ca.mtimes(R_x, ca.vertcat(ub, wb)), q)
+    qd_x = ca.vertcat(ca.mtimes(R_x, ca.vertcat(ub_in, wb_in)), q)
     qg_x = x[0:3]
     subs_from = ca.vertcat(qg, qd)
     subs_to = ca.vertcat(qg_x, qd_x)
@@ -458,6 +470,6 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
     return Model(vehicle=vehicle, rhs=rhs, aero=aero, outputs=outputs, mass=mass_fn, momentum=momentum,
                  default_p=default_p, schedule=schedule,
                  options={"strips": strips_of(vehicle, strips).count, "aerodynamics": aerodynamics,
-                          "gravity": gravity, "lumping": lumping},
-                 flow=flow, description=describe(vehicle), default_u=np.zeros(1),
+                          "gravity": gravity, "lumping": lumping, "wind": wind},
+                 flow=flow, description=describe(vehicle, wind=wind), default_u=np.zeros(3 if wind else 1),
                  cache={"keys": {"flow": function_key(flow)}})
