@@ -281,7 +281,7 @@ class PeriodicBVP:
         if self._nlp_solver is None:
             opts = {} if self.system.expandable else {"hessian_approximation": "limited-memory"}
             if self.square:
-                opts.update({"hessian_approximation": "limited-memory", "max_iter": 300})
+                opts.update({"hessian_approximation": "limited-memory", "max_iter": 150})
             opts.update(self._ipopt_options)
             self._nlp_solver = NlpSolver(f"bvp_{self.system.name}", self._nlp, self.groups, opts)
         return self._nlp_solver

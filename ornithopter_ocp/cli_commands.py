@@ -55,7 +55,7 @@ def check_args(args) -> None:
     if getattr(args, "out", None) is not None:
         from .study.reproduce import check_output_folder
 
-        check_output_folder(Path(args.out))
+        check_output_folder(args.out)
     if getattr(args, "write", None) is not None:
         from .vehicle import load_vehicle
 
@@ -202,6 +202,11 @@ def _register() -> None:
 
     HANDLERS.update({"wing": _cmd_wing, "sweep": _cmd_sweep, "mass": _cmd_mass, "simulate": _cmd_simulate})
     HANDLERS.update(TRIM_HANDLERS)
+    try:
+        from .cli_design import DESIGN_HANDLERS
+    except ImportError:
+        return
+    HANDLERS.update(DESIGN_HANDLERS)
 
 
 _register()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 from .planner_nlp import PlannerSettings
@@ -12,6 +13,13 @@ __all__ = ["add_subcommands"]
 _PLAN = PlannerSettings()
 
 
+def _out_folder(text: str) -> Path:
+    """``--out``: a non-empty path (whether it is a writable folder is checked before computing)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an output folder")
+    return Path(text)
+
+
 def _common(p, *, out: bool = True, scenario: bool = False, json_flag: bool = False, required_out: bool = True):
     p.add_argument("--config", type=Path, default=None, help="vehicle TOML file (default: the scenario's, "
                    "the shipped problems/cybird_p1.toml)")
@@ -19,7 +27,7 @@ def _common(p, *, out: bool = True, scenario: bool = False, json_flag: bool = Fa
         p.add_argument("--scenario", type=Path, default=None,
                        help="study scenario TOML file (default: the shipped problems/paper.toml)")
     if out:
-        p.add_argument("--out", type=Path, required=required_out, default=None if required_out else Path("results"),
+        p.add_argument("--out", type=_out_folder, required=required_out, default=None if required_out else Path("results"),
                        help="output folder (created; checked writable before computing)")
     if json_flag:
         p.add_argument("--json", action="store_true", help="print the result as one JSON object on stdout")

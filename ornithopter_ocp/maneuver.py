@@ -8,7 +8,7 @@ the sizes). The optimal manoeuvre is :func:`ornithopter_ocp.planner.plan_altitud
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -16,7 +16,7 @@ from .planner import PlanError, PlannerSettings, PlanResult, plan_altitude_chang
 from .simulate import simulate
 from .tail_schedule import TailSchedule
 
-__all__ = ["ManeuverError", "ManeuverResult", "replay", "plan_cost", "optimal_levelup",
+__all__ = ["ManeuverError", "ManeuverResult", "replay", "plan_cost", "cost_of", "optimal_levelup",
            "optimal_levelup_free_time"]
 
 #: the earlier name of the planner's failure
@@ -67,6 +67,20 @@ def plan_cost(t: np.ndarray, delta: np.ndarray, altitude: np.ndarray, delta_trim
     return effort + settings.rate_weight * rate_term + settings.overshoot_weight * over
 
 
+#: the earlier name of :func:`plan_cost`
+cost_of = plan_cost
+
+
+def _settings(settings: PlannerSettings, old: dict) -> PlannerSettings:
+    """The earlier keyword arguments (``intervals_per_beat``, ``degree``) folded into the settings; any other
+    keyword is an error, not silently ignored."""
+    mesh = {k: old.pop(k) for k in ("intervals_per_beat", "degree") if k in old}
+    old.pop("guess", None)  # the planner makes its own initial guess (a linear-quadratic one)
+    if old:
+        raise TypeError(f"unexpected keyword arguments {sorted(old)}; the planner takes settings=PlannerSettings(...)")
+    return replace(settings, **mesh) if mesh else settings
+
+
 def replay(model, trim, *, steps_deg=(-4.0, 0.0), times=(7.5, 12.5), duration: float = 20.0,
            target_altitude: float | None = None, steps_per_period: int = 64,
            settings: PlannerSettings = PlannerSettings()) -> ManeuverResult:
@@ -89,6 +103,7 @@ def replay(model, trim, *, steps_deg=(-4.0, 0.0), times=(7.5, 12.5), duration: f
     """
     if len(steps_deg) != len(times):
         raise ValueError(f"steps_deg = {steps_deg} for times = {times}; expected one step per time")
+    d = model.description
     d0 = trim.tail_pitch
     sched = TailSchedule.steps(d0, times, [d0 + math.radians(s) for s in steps_deg])
     sim = simulate(model, trim.x0, duration, sched, trim.p, steps_per_period=steps_per_period)
@@ -96,20 +111,21 @@ def replay(model, trim, *, steps_deg=(-4.0, 0.0), times=(7.5, 12.5), duration: f
     target = float(alt[-1]) if target_altitude is None else float(target_altitude)
     cost = plan_cost(sim.t, sim.tail_pitch, alt, d0, target, settings, trim.period_s)
     return ManeuverResult(name="replay", t=sim.t, tail_pitch=sim.tail_pitch, interpolation="zoh", altitude=alt,
-                          airspeed=sim.outputs["airspeed"], theta=sim.x[:, 2], x_e=sim.x[:, 0], cost=cost,
+                          airspeed=sim.outputs["airspeed"], theta=sim.x[:, d.index("states", "theta")],
+                          x_e=sim.x[:, d.index("states", "x_E")], cost=cost,
                           info={"steps_deg": list(steps_deg), "step_times_s": list(times)})
 
 
 def optimal_levelup(model, trim, *, target_altitude: float, duration: float = 20.0,
                     settings: PlannerSettings = PlannerSettings(), raise_on_failure: bool = True,
-                    **_ignored) -> PlanResult:
+                    **old) -> PlanResult:
     """The optimal manoeuvre (the earlier name of :func:`~ornithopter_ocp.planner.plan_altitude_change`)."""
-    return plan_altitude_change(model, trim, target_altitude=target_altitude, duration=duration, settings=settings,
-                                raise_on_failure=raise_on_failure)
+    return plan_altitude_change(model, trim, target_altitude=target_altitude, duration=duration,
+                                settings=_settings(settings, old), raise_on_failure=raise_on_failure)
 
 
 def optimal_levelup_free_time(model, trim, *, durations, target_altitude: float,
-                              settings: PlannerSettings = PlannerSettings(), **_ignored) -> PlanResult:
+                              settings: PlannerSettings = PlannerSettings(), **old) -> PlanResult:
     """The optimal manoeuvre with a free final time over whole-wingbeat ``durations`` [s]."""
     return plan_altitude_change(model, trim, target_altitude=target_altitude, duration=float(max(durations)),
-                                settings=settings, free_durations=durations)
+                                settings=_settings(settings, old), free_durations=durations)

@@ -69,10 +69,11 @@ def _phase(problem: PeriodicBVP, z_ref: np.ndarray):
     return problem.phase_condition(z_ref[:problem.nw]) if problem.free_period else None
 
 
-def _solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: float) -> BvpSolution:
+def _solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: float,
+                fallback: bool = True) -> BvpSolution:
     z0 = problem.guess_vector(guess)
     par = problem.par_vector(p, targets, start, phase=_phase(problem, z0))
-    return problem.solve(z0, par, tol=tol)
+    return problem.solve(z0, par, tol=tol, fallback=fallback)
 
 
 def _as_guess(sol: BvpSolution, mesh: Mesh) -> NodeGuess:
@@ -96,7 +97,8 @@ def _check_periodicity(cache: ProblemCache, problem: PeriodicBVP, sol: BvpSoluti
 
 def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free=(), targets=None, start=None,
                    objective=None, tol: float = PERIODICITY_TOL, newton_tol: float = 1e-10, coarse: Mesh | None = None,
-                   max_refinements: int = 3, verify: bool = True, ipopt_options=None) -> RefinedSolution:
+                   max_refinements: int = 3, verify: bool = True, ipopt_options=None,
+                   fallback: bool = True) -> RefinedSolution:
     """Solve, verify by re-integration, refine the mesh until the periodicity residual is at most ``tol``.
 
     Parameters
@@ -125,6 +127,8 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
         Refinements at most.
     verify : bool
         Run the re-integration (False: the record has no checks).
+    fallback : bool
+        Let square problems fall back to IPOPT when Newton's method does not converge from the guess.
     """
     targets = dict(targets or {})
     tnames, tvals = tuple(targets), list(targets.values())
@@ -135,7 +139,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     if coarse is not None and guess.mesh is None and coarse != mesh:
         prob = cache.problem(coarse, **kw)
         t_build += prob.build_time_s
-        sol = _solve_once(prob, current, p, tvals, start, newton_tol)
+        sol = _solve_once(prob, current, p, tvals, start, newton_tol, fallback)
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(coarse)
         if sol.converged:
@@ -144,7 +148,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     while True:
         prob = cache.problem(m, **kw)
         t_build += prob.build_time_s
-        sol = _solve_once(prob, current, p, tvals, start, newton_tol)
+        sol = _solve_once(prob, current, p, tvals, start, newton_tol, fallback)
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(m)
         sols.append(sol)

@@ -260,9 +260,11 @@ class TrimProblem:
             used = {"warm_start": 1.0}
         starts = cold_starts(self.model, guess_speed, guess_alpha)
         if res is None or not res.record.converged:
-            for speed, alpha in starts:
+            for k, (speed, alpha) in enumerate(starts):
+                # IPOPT backs Newton up from the caller's own start only: the other starts are cheap Newton
+                # attempts, so that an impossible trim fails in seconds
                 res = solve_verified(self.cache, cold_guess(self.model, theta, speed, alpha, altitude),
-                                     coarse=COARSE_MESH, **kw)
+                                     coarse=COARSE_MESH, fallback=k == 0, **kw)
                 used = {"airspeed": speed, "alpha": alpha, "tail_pitch": float(theta[-1])}
                 if res.record.converged:
                     break
@@ -289,7 +291,7 @@ class TrimProblem:
 
     def _with_others(self, result, targets, theta, altitude, starts, kw) -> TrimResult:
         found = [result]
-        coarse_kw = dict(kw, mesh=COARSE_MESH, verify=False)
+        coarse_kw = dict(kw, mesh=COARSE_MESH, verify=False, fallback=False)
         for speed, alpha in starts:
             r = solve_verified(self.cache, cold_guess(self.model, theta, speed, alpha, altitude), **coarse_kw)
             if not r.record.converged or not _inside(self.cache, r.solution):

@@ -1,5 +1,5 @@
 """Floquet multipliers: Mathieu's equation, the time-invariant limit, agreement of the two monodromy
-methods on the vehicle and the growth of simulated perturbations."""
+methods on the vehicle, the growth of simulated perturbations, and mode periods that depend on no setting."""
 
 import math
 
@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from ornithopter_ocp.collocation import Transcription
-from ornithopter_ocp.dynamics import build_model
-from ornithopter_ocp.floquet import floquet, jacobian_at_nodes
+import ornithopter_ocp as oo
+from ornithopter_ocp.collocation import Mesh
+from ornithopter_ocp.floquet import Mode, jacobian_at_nodes
+from ornithopter_ocp.modes import vehicle_floquet
 from ornithopter_ocp.monodromy import monodromy_collocation, monodromy_sensitivity, product_qr
 from ornithopter_ocp.trim import TrimProblem
-from ornithopter_ocp.vehicle import load_vehicle
 
 
 def _mathieu(a, q):
@@ -62,70 +62,106 @@ def test_qr_accumulated_product_equals_plain_product():
     assert np.abs(product_qr(mats) - plain).max() < 1e-10 * np.abs(plain).max()
 
 
-@pytest.fixture(scope="module")
-def vehicle_floquet():
-    v = load_vehicle()
-    model = build_model(v)
-    prob = TrimProblem(model, intervals=48, degree=6)
-    r = prob.solve([0.0])
-    return model, r, floquet(model, r, continuation_steps=6, confirm_periods=4)
+
+def _per(model):
+    return model.description.indices("states", model.description.periodic_states)
 
 
-def test_vehicle_monodromy_methods_agree_and_cyclic_multipliers_are_one(vehicle_floquet):
-    model, r, f = vehicle_floquet
+def test_vehicle_monodromy_methods_agree_and_cyclic_multipliers_are_one(model, paper_modes):
+    f = paper_modes
+    assert f.success, f.record.describe()
     assert f.method_agreement < 1e-6
     assert f.multiplier_agreement < 1e-6
     assert f.mesh_change < 1e-6
-    # x_E, z_E are cyclic: the first two columns are unit vectors (to rounding), so the monodromy is
-    # block triangular and its two trivial multipliers are exactly 1
-    assert np.abs(f.monodromy[:, :2] - np.eye(6)[:, :2]).max() < 1e-10
-    assert np.abs(f.monodromy_sensitivity[:, :2] - np.eye(6)[:, :2]).max() < 1e-9
-    assert f.multipliers[0] == 1.0 and f.multipliers[1] == 1.0
-    full = np.sort_complex(np.linalg.eigvals(f.monodromy))
-    assert np.min(np.abs(full - 1.0)) < 1e-10
+    # x_E, z_E are cyclic: the trivial multipliers are exactly 1
+    assert f.trivial == 2 and np.allclose(f.multipliers[:2], 1.0, atol=1e-12)
+    cyc = [i for i in range(6) if i not in _per(model)]
+    assert np.abs(f.monodromy[:, cyc] - np.eye(6)[:, cyc]).max() < 1e-10
+    assert np.abs(f.monodromy_sensitivity[:, cyc] - np.eye(6)[:, cyc]).max() < 1e-9
+    # Liouville: det Phi = exp(integral of trace A)
+    assert f.record.check("liouville").passed
 
 
-def test_simulated_perturbation_grows_by_the_multiplier(vehicle_floquet):
-    _, _, f = vehicle_floquet
+def test_simulated_perturbation_grows_by_the_multiplier(paper_modes):
+    f = paper_modes
     assert len(f.modes) >= 2
     for m in f.modes:
         assert abs(m.growth_per_period_simulated - abs(m.multiplier)) < 1e-3, m.label
 
 
-def test_modes_are_labelled_and_the_branch_is_continuous(vehicle_floquet):
-    _, r, f = vehicle_floquet
-    labels = {m.label for m in f.modes}
-    assert {"phugoid", "short period"} <= labels
-    ph = next(m for m in f.modes if m.label == "phugoid")
-    sp = next(m for m in f.modes if m.label == "short period")
+def test_modes_are_labelled_and_resolved(paper_trim, paper_modes):
+    r, f = paper_trim, paper_modes
+    ph, sp = f.mode("phugoid"), f.mode("short period")
     assert ph.period_s > sp.period_s > r.period_s  # neither is the flapping period
-    # the branch-resolved exponents reproduce the multipliers
-    for m in f.modes:
+    for m in f.modes:  # the branch-resolved exponents reproduce the multipliers
         assert np.exp(m.exponent * r.period_s) == pytest.approx(m.multiplier, abs=1e-10)
     # Lanchester's estimate within 25 % for the phugoid
     assert ph.period_s == pytest.approx(math.pi * math.sqrt(2) * r.means["airspeed"] / 9.81, rel=0.25)
+    for m in (ph, sp):  # the harmonic analysis carries the branch, and the continuation agrees with it
+        assert m.branch_energy_share > 0.9 and not m.branch_ambiguous
+        assert m.continuation_branch == m.branch
+        assert len(m.candidate_periods_s) == 2 and m.period_s in m.candidate_periods_s
 
 
-def test_jacobian_at_nodes_matches_finite_differences(vehicle_floquet):
-    model, r, _ = vehicle_floquet
-    A = jacobian_at_nodes(model, r)
-    k = 5
-    n, d = r.mesh["intervals"], r.mesh["degree"]
-    node = (k // d) * (d + 1) + k % d + 1
+@pytest.mark.parametrize("steps", [2, 4, 8, 16])
+def test_mode_periods_do_not_depend_on_the_continuation_steps(model, paper_trim, paper_modes, steps):
+    """The settings that flipped the short period between 0.289 s and its 0.220 s alias."""
+    f = vehicle_floquet(model, paper_trim, verify=True, continuation_steps=steps, refine=False, confirm=False)
+    for label in ("phugoid", "short period"):
+        assert f.mode(label).period_s == pytest.approx(paper_modes.mode(label).period_s, rel=1e-9), (label, steps)
+        assert f.mode(label).branch_ambiguous is False
+
+
+@pytest.mark.parametrize("mesh", [Mesh(96, 6), Mesh(48, 6, "radau"), Mesh(64, 5)])
+def test_mode_periods_do_not_depend_on_the_mesh(model, paper_trim, paper_modes, mesh):
+    r = TrimProblem(model, mesh=mesh).solve([0.0], p=paper_trim.p, altitude=10.5, guess=paper_trim)
+    f = oo.floquet(model, r)
+    for label in ("phugoid", "short period"):
+        assert f.mode(label).period_s == pytest.approx(paper_modes.mode(label).period_s, rel=1e-6), label
+        assert abs(f.mode(label).multiplier - paper_modes.mode(label).multiplier) < 1e-7
+
+
+def test_the_fast_path_gives_the_verified_answer(model, paper_trim, paper_modes):
+    fast = oo.floquet(model, paper_trim)
+    assert fast.success and {c.name for c in fast.record.checks} == {"liouville"}
+    assert np.abs(fast.multipliers - paper_modes.multipliers).max() < 1e-12
+    assert [m.period_s for m in fast.modes] == [m.period_s for m in paper_modes.modes]
+
+
+def test_jacobian_at_nodes_matches_finite_differences(model, paper_trim):
+    r = paper_trim
+    system = model.periodic_system()
+    node = 7
+    A = jacobian_at_nodes(system, r.t, r.X, r.orbit.p, np.array([node]))[0]
     x = r.X[:, node]
+    flow = system.flow
     fd = np.zeros((6, 6))
     for j in range(6):
         h = 1e-6 * max(1, abs(x[j]))
         xp, xm = x.copy(), x.copy()
         xp[j] += h
         xm[j] -= h
-        fd[:, j] = (np.array(model.rhs(r.t[node], xp, r.tail_pitch, r.p)) -
-                    np.array(model.rhs(r.t[node], xm, r.tail_pitch, r.p))).ravel() / (2 * h)
-    assert np.abs(fd - A[k]).max() < 1e-4 * max(1, np.abs(A[k]).max())
+        fd[:, j] = (np.array(flow(r.t[node], xp, r.orbit.p)[0]) - np.array(flow(r.t[node], xm, r.orbit.p)[0])).ravel() / (2 * h)
+    assert np.abs(fd - A).max() < 1e-5 * max(1, np.abs(A).max())
 
 
-def test_floquet_rejects_an_unconverged_trim(vehicle_floquet):
-    model, r, _ = vehicle_floquet
-    bad = r.__class__(**{**r.__dict__, "success": False})
-    with pytest.raises(ValueError, match="did not converge"):
-        floquet(model, bad)
+def test_floquet_refuses_an_unverified_trim(model, paper_trim):
+    import dataclasses
+
+    from ornithopter_ocp.record import Check
+
+    bad_record = dataclasses.replace(paper_trim.record, checks=paper_trim.record.checks + (
+        Check(name="periodicity", value=13.0, tolerance=1e-8, description="injected"),))
+    bad = dataclasses.replace(paper_trim, record=bad_record)
+    assert not bad.success
+    with pytest.raises(ValueError, match="verified"):
+        oo.floquet(model, bad)
+
+
+def test_floquet_result_round_trips_through_json(paper_modes):
+    d = paper_modes.to_json()
+    for m in d["modes"]:
+        assert {"branch_energy_share", "branch_ambiguous", "candidate_periods_s", "period_s"} <= set(m)
+    for m, md in zip(paper_modes.modes, d["modes"]):
+        back = Mode.from_json(md)
+        assert back.period_s == m.period_s and back.multiplier == m.multiplier and back.label == m.label

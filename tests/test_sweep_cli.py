@@ -96,6 +96,7 @@ def test_sweep_command_writes_its_files(tmp_path, capsys):
     assert "cruise" in capsys.readouterr().out
 
 
+@pytest.mark.slow  # about 2-4 min on two cores: every stage on the quick grids
 def test_reproduce_quick_runs_and_resumes(tmp_path):
     import io
 

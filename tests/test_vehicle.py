@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from ornithopter_ocp import cli
 from ornithopter_ocp.vehicle import ConfigError, default_config_path, load_vehicle, vehicle_from_dict
-from ornithopter_ocp.vehicle_schema import SCHEMA
+from ornithopter_ocp.vehicle_schema import LIMITED_KEYS, SCHEMA
 
 SHIPPED = default_config_path()
 PROBLEM_FILE = Path(__file__).resolve().parents[1] / "problems" / "cybird_p1.toml"
@@ -175,7 +175,8 @@ def test_angles_are_converted_from_degrees_to_radians(vehicle):
     assert fl.frequency == 8.0
     assert fl.amplitude == pytest.approx(math.pi / 4, rel=1e-15)  # 45 deg
     assert fl.twist_amplitude == pytest.approx(math.pi / 6, rel=1e-15)  # 30 deg
-    assert fl.twist_phase == pytest.approx(275 * math.pi / 180, rel=1e-15)  # 275 deg (the calibrated cruise phase)
+    # the twist phase of the paper-faithful calibration (level at 8 m/s with 9.6 deg of tail pitch)
+    assert fl.twist_phase == pytest.approx(math.radians(249.070887), rel=1e-12)
     assert fl.axis_angle == pytest.approx(math.radians(10.0), rel=1e-15)
     assert ae.stall_angle == pytest.approx(math.radians(13.0), rel=1e-15)
     assert ae.stall_blend_width == pytest.approx(math.radians(2.0), rel=1e-15)
@@ -456,6 +457,8 @@ def test_degree_fields_are_stored_in_radians(spec, frac):
     deg = lo + frac * (hi - lo)
     data = shipped_dict()
     data[section][key] = deg
+    if f"{section}.{key}" in LIMITED_KEYS:  # the whole physical range, past the default [limits] bound
+        data.setdefault("limits", {})[LIMITED_KEYS[f"{section}.{key}"]] = [lo, hi]
     v = vehicle_from_dict(data)
     assert getattr(getattr(v, section), field) == pytest.approx(math.radians(deg), rel=1e-15, abs=1e-300)
 

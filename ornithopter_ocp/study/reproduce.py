@@ -87,10 +87,11 @@ def _up_to_date(out: Path, rec: dict, key: str, files: tuple, say) -> bool:
     return True
 
 
-def check_output_folder(out: Path) -> None:
+def check_output_folder(out: str | Path) -> None:
     """Raise ``ValueError`` naming the folder unless it is (or can be made) a writable folder."""
-    if str(out) == "":
+    if str(out).strip() == "":
         raise ValueError("--out ''; expected an output folder")
+    out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"--out {out}: exists and is not a folder; expected an output folder")
     try:
