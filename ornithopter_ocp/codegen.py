@@ -250,6 +250,6 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     return CompiledFunction(ext, True, False, dt, f"compiled {lib} in {dt:.1f} s", (*base_flags, level))
 
 
-def compile_flow(flow: ca.Function, *, key: str | None = None) -> CompiledFunction:
+def compile_flow(flow: ca.Function, *, key: str | None = None, background: bool | None = None) -> CompiledFunction:
     """The vehicle's ``flow`` with its Jacobian, compiled (see :func:`compile_function`)."""
-    return compile_function(flow, derivatives=True, key=key)
+    return compile_function(flow, derivatives=True, key=key, background=background)

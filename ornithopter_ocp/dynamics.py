@@ -247,8 +247,10 @@ class Model:
         d = self.description
         comp = self.compiled_flow() if compiled else None
         use_compiled = comp is not None and comp.compiled
+        # without a compiled library the SX flow is still called from MX problems (not expanded): the
+        # expanded NLP of 300 copies of an 8000-instruction flow takes ~15 s to build, the call ~0.1 s
         fn = comp.function if use_compiled else self.flow
-        sym = ca.MX.sym if use_compiled else ca.SX.sym
+        sym = ca.MX.sym
         npar, nu = len(d.params), len(d.controls)
         t, x, th = sym("t"), sym("x", self.nx), sym("p", npar + nu)
         xdot, y = fn(t, x, th[npar:], th[:npar])
@@ -258,8 +260,7 @@ class Model:
                            ["t", "x", "p"], ["xdot", "y"])
         desc = ModelDescription(states=d.states, params=d.params + d.controls, outputs=d.outputs, cyclic=d.cyclic,
                                 period=d.period)
-        system = PeriodicSystem(flow=flow, description=desc, name="vehicle", expandable=not use_compiled,
-                                twin=twin if use_compiled else None)
+        system = PeriodicSystem(flow=flow, description=desc, name="vehicle", expandable=False, twin=twin)
         self.cache[key] = system
         return system
 
@@ -311,8 +312,10 @@ class Model:
 
     def compiled_jacobian(self):
         """:meth:`jacobian_function` compiled to C (cached on disk), or the original when no compiler works."""
-        from .codegen import compile_function
+        from .codegen import CompiledFunction, compile_function
 
+        if "compiled_jacobian" not in self.cache and self.options.get("backend") == "sx":
+            self.cache["compiled_jacobian"] = CompiledFunction(self.jacobian_function(), False, False, 0.0, "backend 'sx'")
         if "compiled_jacobian" not in self.cache:
             fn = self.jacobian_function()
             self.cache["compiled_jacobian"] = compile_function(fn, derivatives=False, flags=("-O1", "-fPIC", "-shared"),
@@ -321,8 +324,10 @@ class Model:
 
     def compiled_hessian(self):
         """:meth:`hessian_function` compiled to C (cached on disk), or the original when no compiler works."""
-        from .codegen import compile_function
+        from .codegen import CompiledFunction, compile_function
 
+        if "compiled_hessian" not in self.cache and self.options.get("backend") == "sx":
+            self.cache["compiled_hessian"] = CompiledFunction(self.hessian_function(), False, False, 0.0, "backend 'sx'")
         if "compiled_hessian" not in self.cache:
             fn = self.hessian_function()
             self.cache["compiled_hessian"] = compile_function(fn, derivatives=False, flags=("-O1", "-fPIC", "-shared"),
@@ -332,16 +337,22 @@ class Model:
     def compiled_flow(self, *, progress=None):
         """The ``flow`` Function and its Jacobian compiled to C (cached on disk; see
         :mod:`ornithopter_ocp.codegen`), or the original when no compiler works."""
-        from .codegen import compile_flow
+        from .codegen import CompiledFunction, compile_flow
 
         if "compiled_flow" not in self.cache:
-            self.cache["compiled_flow"] = compile_flow(self.flow, key=self._key(self.flow))
+            if self.options.get("backend") == "sx":
+                self.cache["compiled_flow"] = CompiledFunction(self.flow, False, False, 0.0,
+                                                               "backend 'sx': the CasADi virtual machine")
+            else:
+                self.cache["compiled_flow"] = compile_flow(self.flow, key=self._key(self.flow),
+                                                           background=self.options.get("background_compile"))
         return self.cache["compiled_flow"]
 
 
 def build_model(config: Vehicle | str | None = None, *, strips: int | None = None,
                 schedule: FlappingSchedule = SINUSOID, aerodynamics: bool = True, gravity: bool = True,
-                lumping: str = "strips", wind: bool = False) -> Model:
+                lumping: str = "strips", wind: bool = False, backend: str = "compiled",
+                background_compile: bool | None = None) -> Model:
     """Build the longitudinal multi-body model.
 
     Parameters
@@ -359,12 +370,20 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
     wind : bool
         Add the wind velocity (inertial ``wind_x`` forward +, ``wind_z`` down +, [m/s]) as two more controls
         after the tail pitch: the aerodynamics then see the velocity relative to the moving air (gusts).
+    backend : {"compiled", "sx"}
+        How solvers evaluate the model by default: its ``flow`` compiled to C (cached on disk), or the CasADi
+        virtual machine (no compiler; about ten times slower to evaluate).
+    background_compile : bool, optional
+        After a fast (-O0) first build of a large ``flow``, start the optimised build in the background (default:
+        yes unless ``ORNITHOPTER_OCP_BACKGROUND_COMPILE=0``); False for short-lived model variants.
 
     Returns
     -------
     Model
     """
     vehicle = config if isinstance(config, Vehicle) else load_vehicle(config)
+    if backend not in ("compiled", "sx"):
+        raise ValueError(f"backend = {backend!r}; expected 'compiled' or 'sx'")
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", 6)
     u = ca.SX.sym("u", 3 if wind else 1)
@@ -470,6 +489,7 @@ def build_model(config: Vehicle | str | None = None, *, strips: int | None = Non
     return Model(vehicle=vehicle, rhs=rhs, aero=aero, outputs=outputs, mass=mass_fn, momentum=momentum,
                  default_p=default_p, schedule=schedule,
                  options={"strips": strips_of(vehicle, strips).count, "aerodynamics": aerodynamics,
-                          "gravity": gravity, "lumping": lumping, "wind": wind},
+                          "gravity": gravity, "lumping": lumping, "wind": wind, "backend": backend,
+                          "background_compile": background_compile},
                  flow=flow, description=describe(vehicle, wind=wind), default_u=np.zeros(3 if wind else 1),
                  cache={"keys": {"flow": function_key(flow)}})
