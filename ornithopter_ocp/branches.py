@@ -124,7 +124,7 @@ def _refine_trim(model, parameter, a: BranchPoint, b: BranchPoint, altitude: flo
 
 
 def branches(model, *, parameter: str = "tail_pitch", lower: float, upper: float, start: TrimResult | None = None,
-             altitude: float = 0.0, mesh: Mesh = TRIM_MESH, step: float = 0.02, progress=None,
+             altitude: float = 0.0, mesh: Mesh = TRIM_MESH, step: float = 0.1, progress=None,
              extra_starts=()) -> BranchResult:
     """The branch diagram of periodic orbits in ``parameter`` over [lower, upper] (SI).
 

@@ -87,6 +87,21 @@ def _up_to_date(out: Path, rec: dict, key: str, files: tuple, say) -> bool:
     return True
 
 
+def _with_needs(plan, only) -> set:
+    """The chosen stages and every stage they need (run too unless up to date; then their files are loaded)."""
+    by = {s.name: s for s in plan}
+    unknown = [n for n in only if n not in by]
+    if unknown:
+        raise ValueError(f"--only {' '.join(unknown)}: unknown stage(s); expected among {list(by)}")
+    chosen, todo = set(), list(only)
+    while todo:
+        name = todo.pop()
+        if name not in chosen:
+            chosen.add(name)
+            todo.extend(by[name].needs)
+    return chosen
+
+
 def check_output_folder(out: str | Path) -> None:
     """Raise ``ValueError`` naming the folder unless it is (or can be made) a writable folder."""
     if str(out).strip() == "":
@@ -126,7 +141,8 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
     progress : bool
         Progress bars.
     only : sequence of str, optional
-        Run only these stages (and load the values of the others from their files).
+        Run only these stages and the stages they need (those are skipped when up to date, their values
+        then loaded from their files).
     """
     stream = stream or sys.stdout
     out = Path(out)
@@ -149,6 +165,8 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
     for stage in plan:
         if stage.load is not None:
             ctx.loaders[stage.name] = stage.load
+    if only is not None:
+        only = _with_needs(plan, only)
     for i, stage in enumerate(plan, start=1):
         key = _hash(vehicle_text, scen.stage_inputs(*stage.sections), {"quick": quick, "stage": stage.name})
         rec = manifest["stages"].get(stage.name, {})
