@@ -1,0 +1,207 @@
+"""The stabilisation stage: the periodic LQR of the paper trim, its closed loop, a gust, the tracked level-up.
+
+The stage takes the paper trim and the optimal level-up plan from the earlier stages (computed in this run
+or reloaded from their verified files); only when they are absent (``reproduce --only stabilize`` in a
+fresh folder, or ``ornithopter-ocp stabilize``) does it solve them itself.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .context import Stage, StageResult, StudyContext
+
+__all__ = ["STABILIZE", "run_stabilize", "stabilize_stage", "report_lines"]
+
+FILES = ("stabilize.json", "stabilize_gain.png", "stabilize_multipliers.png", "stabilize_gust.png")
+
+
+def _paper_trim(ctx: StudyContext):
+    """The paper trim of the trim stage (this run, or its files), else solved here."""
+    trims = ctx.values.get("trim")
+    if trims is None and "trim" in ctx.loaders and (ctx.out / "trim_paper.json").exists():
+        try:
+            trims = ctx.value("trim")
+        except (KeyError, ValueError, OSError) as exc:  # an older file format: solve again
+            ctx.say(f"  stabilize: cannot reload the paper trim ({exc!r}); solving it")
+            trims = None
+    if trims is not None and trims["paper"].success:
+        return trims["paper"]
+    from .stages_trim import paper_trim
+
+    return paper_trim(ctx.model, ctx.scenario, search_others=False)
+
+
+def _plan(ctx: StudyContext, trim):
+    """(schedule, target altitude, source) of the optimal level-up from the same trim, or (None, None, why)."""
+    from ..planner import PlanError, plan_altitude_change
+    from ..tail_schedule import TailSchedule
+
+    lv = ctx.scenario.levelup
+    value = ctx.values.get("levelup")
+    if value is None and "levelup" in ctx.loaders and (ctx.out / "levelup.json").exists():
+        value = ctx.value("levelup")
+    if isinstance(value, dict):
+        op = value.get("optimal")
+        if hasattr(op, "schedule") and op.success and abs(op.trim_tail_pitch - trim.tail_pitch) < 1e-9:
+            return op.schedule(), op.target_altitude, "levelup stage"
+        if isinstance(op, dict) and op.get("success") and "tail_pitch_schedule" in op and \
+                abs(op.get("trim_tail_pitch_rad", math.nan) - trim.tail_pitch) < 1e-9:
+            s = op["tail_pitch_schedule"]
+            return (TailSchedule.linear(np.asarray(s["t_s"], float), np.asarray(s["tail_pitch_rad"], float)),
+                    float(op["target_altitude_m"]), "levelup.json")
+    try:
+        op = plan_altitude_change(ctx.model, trim, target_altitude=lv.target_altitude_m, duration=lv.duration_s,
+                                  progress=ctx.stream if ctx.progress else None)
+    except PlanError as exc:
+        return None, None, f"no verified level-up plan: {exc}"
+    return op.schedule(), op.target_altitude, "planned here"
+
+
+def _summary(res, source: str) -> str:
+    d = res.to_json(histories=False)
+    chk = {c["name"]: c["value"] for c in d["record"]["checks"]}
+    lines = [f"stabilize: periodic LQR on the paper trim ({'verified' if res.success else 'CHECKS FAILED: '}"
+             f"{'' if res.success else res.record.describe()}); largest |multiplier| per wingbeat open loop "
+             f"{d['max_abs_open_loop_multiplier']:.4f}, closed loop {d['max_abs_closed_loop_multiplier']:.4f} "
+             f"(simulated decay {res.floquet.simulated_decay_per_beat:.4f})",
+             f"  Riccati methods: max |P_colloc - P_sampled| / max|P| {chk['method_agreement']:.1e}, closed-loop "
+             f"multipliers differ by {chk['multiplier_agreement']:.1e}; CVODES re-integration "
+             f"{chk['riccati_reintegration']:.1e}",
+             f"  gust {res.gust.amplitude:g} m/s, {res.gust.duration:g} s: tail within "
+             f"{math.degrees(d['gust']['max_tail_deviation_rad']):.2f} deg of trim; pitch range "
+             f"{math.degrees(d['gust']['open_loop_pitch_range_rad']):.2f} -> "
+             f"{math.degrees(d['gust']['closed_loop_pitch_range_rad']):.2f} deg (open -> closed loop)"]
+    if res.tracking is not None:
+        lines.append(f"  tracking ({source}): worst |open-loop| / |closed-loop| final-altitude error under model "
+                     f"error {res.tracking.worst_ratio:.1f}")
+        for r in res.tracking.rows():
+            lines.append(f"    {r['name']:<22} open {r['open_loop_final_altitude_error_m']:+.3f} m, closed "
+                         f"{r['closed_loop_final_altitude_error_m']:+.4f} m")
+    else:
+        lines.append(f"  tracking not run: {source}")
+    lines.append("  targets: " + ", ".join(f"{k} {v['value']:.3g} ({'met' if v['met'] else 'MISSED'})"
+                                          for k, v in res.targets.items()))
+    return "\n".join(lines)
+
+
+def stabilize_stage(ctx: StudyContext) -> StageResult:
+    """Run :func:`~ornithopter_ocp.stabilize_study.stabilize` on the paper trim; write ``stabilize.json`` and
+    the figures ``stabilize_gain.png``, ``stabilize_multipliers.png``, ``stabilize_gust.png``."""
+    from tqdm.auto import tqdm
+
+    from ..plotting.control import plot_stabilize_gain, plot_stabilize_gust, plot_stabilize_multipliers
+    from ..stabilize import StabilizationError
+    from ..stabilize_law import Gust
+    from ..stabilize_study import stabilize
+
+    s = ctx.scenario.stabilize
+    trim = _paper_trim(ctx)
+    schedule, target, source = _plan(ctx, trim)
+    gust = Gust(s.gust_amplitude_mps, s.gust_duration_s, s.gust_start_s)
+    bar = tqdm(total=4 if schedule is not None else 3, desc="stabilize", unit="step", disable=not ctx.progress,
+               file=sys.stderr)
+    try:
+        res = stabilize(ctx.model, trim, gust=gust, schedule=schedule, target_altitude=target,
+                        mass_error=s.mass_error, mass_centre_error=s.mass_centre_error_m,
+                        progress=lambda name: (bar.set_postfix_str(name), bar.update(1)))
+    except StabilizationError as exc:
+        res = exc.result
+    finally:
+        bar.close()
+    data = res.to_json()
+    data["tracking_source"] = source
+    ctx.write_json("stabilize.json", data)
+    ctx.save_figure(plot_stabilize_gain(data), "stabilize_gain.png")
+    ctx.save_figure(plot_stabilize_multipliers(data), "stabilize_multipliers.png")
+    ctx.save_figure(plot_stabilize_gust(data), "stabilize_gust.png")
+    ok = res.success and schedule is not None
+    summary = f"stabilize -> {ctx.out}\n" + _summary(res, source)
+    return StageResult("stabilize", summary, ctx.take_files(), data, res, 0 if ok else 2)
+
+
+def run_stabilize(args) -> int:
+    """``ornithopter-ocp stabilize``: the stage on its own (0: every check passed, 2: a check failed)."""
+    from ..cli_commands import _context, _emit
+    from .reproduce import check_output_folder
+
+    check_output_folder(Path(args.out))
+    ctx = _context(args)
+    res = stabilize_stage(ctx)
+    _emit(args, res.summary, res.data)
+    if res.exit_code:
+        print("ornithopter-ocp stabilize: error: " + (res.value.record.describe() if not res.value.success
+                                                       else res.data.get("tracking_source", "")), file=sys.stderr)
+    return res.exit_code
+
+
+def report_lines(out) -> list[str]:
+    """REPORT.md section: multipliers, Riccati agreement, gust and the tracking table."""
+    from ..results import read_json
+
+    p = Path(out) / "stabilize.json"
+    if not p.exists():
+        return []
+    d = read_json(p)
+    chk = {c["name"]: c for c in d["record"]["checks"]}
+    w = d["weights"]
+    dev = ", ".join(f"{k} {v:g}" for k, v in w["max_deviation"].items())
+    g = d["gust"]
+    tg = d.get("targets", {})
+
+    def target(name, fmt):
+        t = tg.get(name)
+        return "-" if t is None else f"{fmt(t['target'])} ({'met' if t['met'] else 'missed'})"
+
+    lines = ["## Closed-loop stabilisation (periodic LQR of the tail pitch)", "",
+             f"Law `{d['gain']['law']}`, K(t) linear between the {len(d['gain']['t_s'])} interval boundaries of the "
+             f"trim mesh (`stabilize_gain.png`); Bryson weights: largest deviations {dev} (SI), tail pitch "
+             f"{w['max_tail_pitch_deg']:g} deg; saturation trim +/- {w['max_tail_pitch_deg']:g} deg. "
+             f"Checks {'all passed' if d['success'] else 'FAILED'}.", "",
+             "| quantity | value | target |", "|---|---|---|",
+             f"| largest abs(mu) per wingbeat, open loop | {d['max_abs_open_loop_multiplier']:.4f} | |",
+             f"| largest abs(mu) per wingbeat, closed loop (nonlinear, Floquet) | "
+             f"{d['max_abs_closed_loop_multiplier']:.4f} | {target('max_abs_closed_loop_multiplier', lambda v: f'< {v:g}')} |",
+             f"| decay per beat of the slowest mode in an RK4 flight | {d['closed_loop']['simulated_decay_per_beat']:.4f} | |",
+             f"| Riccati: collocation vs sampled, max abs(dP)/max abs(P) | {chk['method_agreement']['value']:.1e} | "
+             f"<= {chk['method_agreement']['tolerance']:g} |",
+             f"| Riccati: collocation vs CVODES backward re-integration | {chk['riccati_reintegration']['value']:.1e} | "
+             f"<= {chk['riccati_reintegration']['tolerance']:g} |",
+             f"| gust {g['amplitude_mps']:g} m/s, {g['duration_s']:g} s: largest tail deviation from trim | "
+             f"{math.degrees(g['max_tail_deviation_rad']):.2f} deg | "
+             f"{target('gust_tail_deviation_rad', lambda v: f'<= {math.degrees(v):g} deg')} |",
+             f"| gust: pitch range open / closed loop | {math.degrees(g['open_loop_pitch_range_rad']):.2f} / "
+             f"{math.degrees(g['closed_loop_pitch_range_rad']):.2f} deg | |", ""]
+    tr = d.get("tracking")
+    if tr:
+        tw = tr.get("weights", {})
+        tdev = ", ".join(f"{k} {v:g}" for k, v in tw.get("max_deviation", {}).items())
+        lines += [f"Tracking the optimal level-up ({tr.get('duration_s', math.nan):g} s, target "
+                  f"{tr['target_altitude_m']:g} m) with `{tr['law']['law']}` (time-varying LQR with the integral of "
+                  f"the altitude error; Bryson deviations {tdev} (SI), tail pitch {tw.get('max_tail_pitch_deg', 0):g} "
+                  f"deg), re-flown by RK4 on perturbed vehicles; worst improvement {tr['worst_improvement']:.1f}x "
+                  f"(target {target('tracking_improvement', lambda v: f'>= {v:g}x')}). The altitude weight is loose "
+                  "on purpose: the law must let the airspeed change that a heavier or lighter vehicle needs, and it "
+                  "acts over several phugoid periods (a plan of a few seconds leaves it no time):", "",
+                  "| case | final-altitude error, open loop [m] | closed loop [m] | ratio | largest tail deviation "
+                  "[deg] |", "|---|---|---|---|---|"]
+        for r in tr["table"]:
+            lines.append(f"| {r['name']} | {r['open_loop_final_altitude_error_m']:+.3f} | "
+                         f"{r['closed_loop_final_altitude_error_m']:+.4f} | {r['improvement']:.1f} | "
+                         f"{math.degrees(r['closed_loop_max_tail_deviation_rad']):.2f} |")
+        lines.append("")
+    return lines
+
+
+def _load(ctx: StudyContext):
+    from ..results import read_json
+
+    return read_json(ctx.out / "stabilize.json")
+
+
+STABILIZE = Stage("stabilize", ("trim", "levelup", "stabilize"), FILES, stabilize_stage, _load,
+                  needs=("trim", "levelup"))
