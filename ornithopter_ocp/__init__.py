@@ -16,13 +16,21 @@ from importlib.metadata import PackageNotFoundError, version
 
 from .bvp import PeriodicSystem
 from .collocation import Mesh
+from .design import DesignMap, DesignSpec, design_map, design_spec
 from .dynamics import Model, build_model
 from .floquet import FloquetError, FloquetResult, Mode, floquet
 from .model import ModelDescription, PeriodSpec, Variable
 from .orbit import OrbitError, PeriodicOrbit, periodic_orbit
+from .planner import Planner, PlanError, PlannerSettings, PlanResult, plan_altitude_change
 from .record import Check, SolveRecord
 from .simulate import SimulationResult, simulate, simulate_cvodes
 from .solver import SolverError, VerificationError
+from .stabilize import PeriodicLqr, StabilizationError, periodic_lqr
+from .stabilize_floquet import ClosedLoopFloquet, closed_loop_floquet
+from .stabilize_law import FeedbackLaw, Flight, Gust, fly
+from .stabilize_riccati import LqrWeights
+from .stabilize_study import StabilizationResult, stabilize
+from .stabilize_track import TrackingResult, track_plan, tracking_law
 from .tail_schedule import TailSchedule
 from .trim import TRIM_MESH, TrimError, TrimProblem, TrimResult, TrimWarning, trim
 from .vehicle import ConfigError, Vehicle, load_vehicle
@@ -65,4 +73,28 @@ __all__ = [
     "simulate",
     "simulate_cvodes",
     "trim",
+    "PlanError",
+    "PlanResult",
+    "Planner",
+    "PlannerSettings",
+    "plan_altitude_change",
+    "DesignMap",
+    "DesignSpec",
+    "design_map",
+    "design_spec",
+    "ClosedLoopFloquet",
+    "FeedbackLaw",
+    "Flight",
+    "Gust",
+    "LqrWeights",
+    "PeriodicLqr",
+    "StabilizationError",
+    "StabilizationResult",
+    "TrackingResult",
+    "closed_loop_floquet",
+    "fly",
+    "periodic_lqr",
+    "stabilize",
+    "track_plan",
+    "tracking_law",
 ]

@@ -1,0 +1,439 @@
+"""Stability-constrained design optimisation: the least cycle-mean power in level flight with every
+non-trivial Floquet multiplier inside a circle.
+
+For the chosen vehicle-file keys (``body.mass_centre_x_m``, ``tail.hinge_x_m``,
+``flapping.twist_phase_deg``, ...; bounds from the file's plausibility ranges and limits) the problem is
+
+    minimise    P(theta)                       the cycle-mean input power of the level trim [W]
+    subject to  max |mu_i(theta)| <= bound      the non-trivial Floquet multipliers
+                lower <= theta <= upper
+
+where each theta is trimmed level at the mean airspeed (tail pitch and flapping frequency free, as the
+``level`` trim case). SLSQP (:func:`scipy.optimize.minimize`) works on scaled variables with the exact
+gradients of :mod:`~ornithopter_ocp.design_sens` (implicit-function theorem on the collocation solution;
+derivative of the collocation condensation of the monodromy). The gradients are checked against central
+finite differences of re-solved trims at the start, and the optimum is verified by a fresh
+:class:`~ornithopter_ocp.trim.TrimProblem` solved from a cold start (CVODES-verified) and its own Floquet
+analysis: only then does the result report success.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .design_grid import LEVEL_FREE_KEYS
+from .design_model import _plausible_si, build_design_model, design_keys, design_p, design_vehicle
+from .design_sens import trim_sensitivity
+from .interrupts import interruptible
+from .results import to_jsonable
+from .solver import SolverError
+from .vehicle_schema import ConfigError
+
+__all__ = ["DesignOptError", "DesignVariable", "DesignOptResult", "optimize_design", "design_variables",
+           "OBJECTIVES", "LEVEL_FREE", "LEVEL_TARGETS"]
+
+OBJECTIVES = ("power",)
+LEVEL_FREE = ("tail_pitch", "frequency")
+LEVEL_TARGETS = ("mean_airspeed", "mean_climb_rate")
+#: margin kept inside the multiplier bound by the optimiser (so that the verified optimum is inside it)
+BOUND_MARGIN = 1e-5
+
+
+class DesignOptError(SolverError):
+    """The design optimisation did not reach a verified optimum (status, iterations, residuals, the
+    unsuccessful :class:`DesignOptResult` and advice)."""
+
+
+@dataclass(frozen=True)
+class DesignVariable:
+    """One design variable: a vehicle-file key, the system parameters it sets and its range (SI).
+
+    Attributes
+    ----------
+    key : DesignKey
+    columns : tuple of int
+        Indices of the periodic system's parameters (model parameters then the tail pitch) it sets.
+    start, lower, upper : float
+        Reference value and bounds [SI unit of the key].
+    scale : float
+        Optimiser unit [SI unit]: x = (value - start) / scale.
+    """
+
+    key: object
+    columns: tuple
+    start: float
+    lower: float
+    upper: float
+    scale: float
+
+
+@dataclass
+class DesignOptResult:
+    """The optimum and how it was reached and verified (``success`` only after the fresh verification)."""
+
+    keys: tuple
+    speed_mps: float
+    max_multiplier: float
+    start_values: dict
+    optimum_values: dict
+    bounds: dict
+    power_before_W: float
+    power_after_W: float
+    multipliers_before: list
+    multipliers_after: list
+    history: list
+    gradient_check: dict
+    verification: dict
+    optimizer: dict
+    success: bool = False
+    reason: str = ""
+    runtime_s: float = 0.0
+    trim_after: object = field(default=None, repr=False)
+
+    @property
+    def power_reduction(self) -> float:
+        """1 - P_after / P_before."""
+        return 1.0 - self.power_after_W / self.power_before_W
+
+    def to_json(self) -> dict:
+        """JSON-ready dict (file units in ``*_values``; SI elsewhere)."""
+        d = {k: getattr(self, k) for k in ("keys", "speed_mps", "max_multiplier", "start_values", "optimum_values",
+                                           "bounds", "power_before_W", "power_after_W", "multipliers_before",
+                                           "multipliers_after", "history", "gradient_check", "verification",
+                                           "optimizer", "success", "reason", "runtime_s")}
+        d["objective"] = "power"
+        d["power_reduction"] = self.power_reduction
+        return to_jsonable(d)
+
+
+def _abs_mults(mu) -> list:
+    return [{"multiplier": [complex(m).real, complex(m).imag], "abs": abs(complex(m))} for m in mu]
+
+
+def check_inputs(free, *, objective: str, speed_mps: float, max_multiplier: float, max_iter: int) -> None:
+    """Reject bad inputs before any solve (ValueError / ConfigError naming the field and the expectation)."""
+    if objective not in OBJECTIVES:
+        raise ValueError(f"--objective {objective!r}; expected one of {list(OBJECTIVES)}")
+    if not (isinstance(speed_mps, (int, float)) and math.isfinite(speed_mps) and 0.1 <= speed_mps <= 100.0):
+        raise ValueError(f"--speed {speed_mps!r}; expected a number in [0.1, 100] m/s")
+    if not (isinstance(max_multiplier, (int, float)) and math.isfinite(max_multiplier) and 0 < max_multiplier <= 2):
+        raise ValueError(f"--max-multiplier {max_multiplier!r}; expected a number in (0, 2]")
+    if not (isinstance(max_iter, int) and 1 <= max_iter <= 1000):
+        raise ValueError(f"max_iter {max_iter!r}; expected a whole number in [1, 1000]")
+    free = list(free)
+    if not 1 <= len(free) <= 8:
+        raise ConfigError(f"{len(free)} --free keys; expected 1 to 8 (one --free KEY each)")
+    for k in design_keys(free):
+        if k.key in LEVEL_FREE_KEYS:
+            raise ConfigError(f"--free {k.key}: {LEVEL_FREE_KEYS[k.key]}; expected another key")
+        if not k.differentiable:
+            raise ConfigError(f"--free {k.key}: the model is built from this key (kind 'rebuild'), so it has no "
+                              "exact derivative; expected a parameter or geometry key")
+
+
+def design_variables(model, vehicle, keys) -> tuple:
+    """The :class:`DesignVariable` of each key (bounds: the vehicle file's plausible range or limits)."""
+    names = list(model.param_names)
+    out = []
+    for k in keys:
+        cols = tuple(names.index(n) for n in (k.param, k.symbol) if n is not None and n in names)
+        v0 = k.value_of(vehicle)
+        lo, hi = _plausible_si(k, vehicle)
+        if not lo <= v0 <= hi:
+            raise ConfigError(f"{k.key} = {k.from_si(v0):g} in the vehicle file; expected within "
+                              f"[{k.from_si(lo):g}, {k.from_si(hi):g}]")
+        span = hi - lo if math.isfinite(hi - lo) else 0.0
+        scale = 0.1 * max(abs(v0), 0.01 * span, 1e-4)
+        out.append(_var(k, cols, v0, lo, hi, scale))
+    return tuple(out)
+
+
+def _var(k, cols, v0, lo, hi, scale) -> DesignVariable:
+    return DesignVariable(key=k, columns=cols, start=float(v0), lower=float(lo), upper=float(hi), scale=float(scale))
+
+
+class _Evaluator:
+    """Trims (warm-started, on a fixed mesh) and their sensitivities at scaled design points, cached."""
+
+    def __init__(self, model, variables, p0, start, speed, altitude):
+        from .trim import TrimProblem
+
+        self.model, self.vars, self.p0, self.speed, self.altitude = model, variables, p0, speed, altitude
+        self.prob = TrimProblem(model, free=LEVEL_FREE, targets=LEVEL_TARGETS, mesh=start.mesh)
+        self.start, self.last, self.last_x = start, start, np.zeros(len(variables))
+        self.cache: dict = {}
+        self.evaluations = 0
+
+    def p_of(self, x) -> np.ndarray:
+        p = self.p0.copy()
+        for v, xi in zip(self.vars, np.asarray(x, float)):
+            for c in v.columns:
+                p[c] = v.start + v.scale * xi
+        return p
+
+    def values_si(self, x) -> dict:
+        return {v.key.key: v.start + v.scale * float(xi) for v, xi in zip(self.vars, x)}
+
+    def _solve(self, p, guess):
+        r = self.prob.solve([self.speed, 0.0], p=p, guess=guess, altitude=self.altitude, check=False,
+                            raise_on_failure=False)
+        return r if r.record.converged else None
+
+    def trim_at(self, x, max_halvings: int = 5):
+        """The trim at x: warm-started from the last trim, else by continuation along the straight path from
+        the last design (sub-steps halved until each converges)."""
+        x = np.asarray(x, float)
+        r = self._solve(self.p_of(x), self.last)
+        if r is not None:
+            return r
+        xa, ra, step, fail = self.last_x.copy(), self.last, 0.5, None
+        while np.any(xa != x):
+            xb = x if step >= 1.0 else xa + step * (x - xa)
+            rb = self._solve(self.p_of(xb), ra)
+            if rb is None:
+                step *= 0.5
+                if step < 0.5**max_halvings:
+                    fail = xb
+                    break
+                continue
+            xa, ra, step = xb, rb, min(1.0, 2 * step)
+        if fail is None:
+            return ra
+        raise DesignOptError(f"level trim at design {self.values_si(x)}", "no converged trim along the path from "
+                             f"the last design (stopped at {self.values_si(fail)})", 0, {}, None,
+                             "the optimiser stepped towards designs without a level trim; narrow the bounds, "
+                             "relax --max-multiplier or start nearer")
+
+    def at(self, x):
+        key = tuple(np.round(np.asarray(x, float), 14))
+        if key not in self.cache:
+            r = self.trim_at(x)
+            cols = {v.key.key: v.columns for v in self.vars}
+            self.cache[key] = (r, trim_sensitivity(r, cols))
+            self.last, self.last_x = r, np.asarray(x, float).copy()
+            self.evaluations += 1
+        return self.cache[key]
+
+
+def gradient_check(ev: _Evaluator, x0, step: float = 1e-3) -> dict:
+    """Exact gradients of the power and of max |mu| against central differences of re-solved trims.
+
+    Parameters
+    ----------
+    ev : _Evaluator
+    x0 : ndarray
+        Scaled design point.
+    step : float
+        Difference step in scaled units (``step * scale`` in SI).
+    """
+    _, s0 = ev.at(x0)
+    rows, worst = [], 0.0
+    for j, v in enumerate(ev.vars):
+        e = np.zeros(len(ev.vars))
+        e[j] = step
+        sp, sm = ev.at(x0 + e)[1], ev.at(x0 - e)[1]
+        h = 2 * step * v.scale
+        fd_p, fd_mu = (sp.power - sm.power) / h, (sp.abs_multipliers[0] - sm.abs_multipliers[0]) / h
+        ex_p, ex_mu = float(s0.dpower[j]), float(s0.dabs_multipliers[0, j])
+        err_p = abs(ex_p - fd_p) / max(abs(fd_p), 1e-8)
+        err_mu = abs(ex_mu - fd_mu) / max(abs(fd_mu), 1e-8)
+        worst = max(worst, err_p, err_mu)
+        rows.append({"key": v.key.key, "step_si": step * v.scale, "dpower_exact": ex_p, "dpower_fd": fd_p,
+                     "dpower_rel_error": err_p, "dmax_abs_mu_exact": ex_mu, "dmax_abs_mu_fd": fd_mu,
+                     "dmax_abs_mu_rel_error": err_mu})
+    return {"method": "central differences of re-solved trims (warm-started Newton)", "keys": rows,
+            "max_rel_error": worst}
+
+
+def _slsqp(ev: _Evaluator, bound: float, max_iter: int, say) -> tuple:
+    """SLSQP on the scaled variables; returns (scipy result, history)."""
+    from scipy.optimize import minimize
+
+    x0 = np.zeros(len(ev.vars))
+    P0 = ev.at(x0)[1].power
+    scale = np.array([v.scale for v in ev.vars])
+    lo = [(v.lower - v.start) / v.scale for v in ev.vars]
+    hi = [(v.upper - v.start) / v.scale for v in ev.vars]
+    history = []
+
+    def fun(x):
+        return ev.at(x)[1].power / P0
+
+    def jac(x):
+        return ev.at(x)[1].dpower * scale / P0
+
+    def con(x):
+        return np.array([bound - BOUND_MARGIN - ev.at(x)[1].abs_multipliers[0]])
+
+    def con_jac(x):
+        return -(ev.at(x)[1].dabs_multipliers[0] * scale)[None, :]
+
+    def record(x):
+        r, s = ev.at(x)
+        row = {"iteration": len(history) + 1, "values": _file_values(ev, x), "power_W": s.power,
+               "max_abs_multiplier": float(s.abs_multipliers[0]), "tail_pitch_rad": r.tail_pitch,
+               "frequency_hz": 1.0 / r.period_s, "evaluations": ev.evaluations}
+        history.append(row)
+        vals = ", ".join(f"{k} = {v:.6g}" for k, v in row["values"].items())
+        say(f"optimize-design iteration {row['iteration']}: {vals}; power {s.power:.5f} W, "
+            f"max |mu| {row['max_abs_multiplier']:.5f}")
+
+    res = minimize(fun, x0, jac=jac, method="SLSQP", bounds=list(zip(lo, hi)),
+                   constraints=[{"type": "ineq", "fun": con, "jac": con_jac}], callback=record,
+                   options={"maxiter": max_iter, "ftol": 1e-9})
+    return res, history
+
+
+def _file_values(ev: _Evaluator, x) -> dict:
+    return {v.key.key: v.key.from_si(v.start + v.scale * float(xi)) for v, xi in zip(ev.vars, x)}
+
+
+def verify_design(model, p, *, speed, altitude, tail_pitch, alpha, bound, expected_power) -> tuple[dict, object]:
+    """A fresh level trim at a design (a new :class:`TrimProblem`, cold start, CVODES-verified) and its
+    Floquet analysis; returns (the verification record, the trim)."""
+    from .floquet import floquet
+    from .trim import TrimProblem
+
+    prob = TrimProblem(model, free=LEVEL_FREE, targets=LEVEL_TARGETS)
+    r = prob.solve([speed, 0.0], p=p, tail_pitch=tail_pitch, altitude=altitude, guess_speed=speed, guess_alpha=alpha,
+                   raise_on_failure=False)
+    out = {"method": "new TrimProblem, cold start from the scenario's start, CVODES re-integration; Floquet "
+                     "analysis of that trim", "trim_success": bool(r.success), "trim_status": r.record.describe()}
+    if not r.success:
+        return dict(out, success=False, reason=f"fresh trim failed: {r.record.describe()}"), r
+    fl = floquet(model, r)
+    mu = fl.multipliers[fl.trivial:]
+    dp = abs(r.means["power"] - expected_power) / abs(expected_power)
+    out.update(power_W=r.means["power"], power_rel_difference=dp, tail_pitch_rad=r.tail_pitch,
+               frequency_hz=1.0 / r.period_s, mean_airspeed_mps=r.means["airspeed"],
+               mean_climb_rate_mps=r.means["climb_rate"], periodicity_residual=r.periodicity_residual,
+               mesh_intervals=r.mesh.intervals, floquet_success=bool(fl.success), multipliers=_abs_mults(mu),
+               max_abs_multiplier=fl.max_abs_multiplier, modes=[m.to_json() for m in fl.modes])
+    fails = []
+    if not fl.success:
+        fails.append(f"Floquet checks failed: {fl.record.describe()}")
+    if not fl.max_abs_multiplier <= bound + 1e-9:
+        fails.append(f"max |mu| {fl.max_abs_multiplier:.6g} > {bound:g}")
+    if dp > 1e-5:
+        fails.append(f"fresh power {r.means['power']:.6g} W differs from the optimiser's {expected_power:.6g} W "
+                     f"by {dp:.2e} (another trim branch?)")
+    return dict(out, success=not fails, reason="; ".join(fails) or "verified"), r
+
+
+def _load(vehicle, scenario):
+    """(vehicle file table, reference Vehicle, Scenario, vehicle path)."""
+    import tomllib
+    from pathlib import Path
+
+    from .study.scenario import Scenario, load_scenario
+    from .vehicle import _read_config_text, load_vehicle
+
+    scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    vpath = Path(vehicle) if vehicle is not None else Path(scen.vehicle_path)
+    load_vehicle(vpath)
+    data = tomllib.loads(_read_config_text(vpath))
+    return data, design_vehicle(data, {}, source=str(vpath)), scen, vpath
+
+
+def _reference(model, p0, speed, t):
+    """The reference design's level trim (verified) and its Floquet analysis."""
+    from .floquet import floquet
+    from .trim import TrimProblem, TrimError
+
+    prob = TrimProblem(model, free=LEVEL_FREE, targets=LEVEL_TARGETS)
+    r = prob.solve([speed, 0.0], p=p0, tail_pitch=t.tail_pitch, altitude=t.altitude_m, guess_speed=speed,
+                   guess_alpha=t.alpha, raise_on_failure=False)
+    if not r.success:
+        raise TrimError(f"level trim of the reference design at {speed:g} m/s", r.record.describe(),
+                        r.record.iterations, dict(r.record.residuals), r,
+                        "the reference vehicle has no verified level trim at this speed; try another --speed")
+    return r, floquet(model, r)
+
+
+def optimize_design(free, *, vehicle=None, scenario=None, speed_mps: float = 8.0, max_multiplier: float = 0.9,
+                    objective: str = "power", max_iter: int = 40, check_gradients: bool = True, say=None,
+                    raise_on_failure: bool = True) -> DesignOptResult:
+    """Minimise the level-flight cycle-mean power over vehicle-file keys with max |mu| <= ``max_multiplier``.
+
+    Parameters
+    ----------
+    free : sequence of str
+        Vehicle-file keys varied (parameter or geometry kind; not the flapping frequency, which the level
+        trim solves for).
+    vehicle, scenario : path, optional
+        Vehicle file (default: the scenario's) and study scenario (the trims' start and altitude).
+    speed_mps : float
+        Mean airspeed of the level trim [m/s].
+    max_multiplier : float
+        Bound on every non-trivial |Floquet multiplier|.
+    objective : {"power"}
+    max_iter : int
+        SLSQP iterations at most.
+    check_gradients : bool
+        Compare the exact gradients with central differences at the start (reported).
+    say : callable, optional
+        One line per iteration (progress); silent by default.
+    raise_on_failure : bool
+        Raise :class:`DesignOptError` unless the optimum is verified (else return ``success=False``).
+
+    Returns
+    -------
+    DesignOptResult
+
+    Raises
+    ------
+    ValueError, ConfigError
+        On bad inputs, before any solve.
+    DesignOptError
+        When the optimiser fails or the fresh verification does not pass (``raise_on_failure``).
+    """
+    t_start = time.perf_counter()
+    say = say or (lambda m: None)
+    check_inputs(free, objective=objective, speed_mps=speed_mps, max_multiplier=max_multiplier, max_iter=max_iter)
+    data, veh, scen, vpath = _load(vehicle, scenario)
+    keys = design_keys(free)
+    model = build_design_model(veh, keys)
+    variables = design_variables(model, veh, keys)
+    p0 = design_p(model, veh, keys)
+    t = scen.trim
+    with interruptible():
+        ref, fl0 = _reference(model, p0, float(speed_mps), t)
+        say(f"optimize-design: reference level trim at {speed_mps:g} m/s: power {ref.means['power']:.5f} W, "
+            f"max |mu| {fl0.max_abs_multiplier:.5f}")
+        ev = _Evaluator(model, variables, p0, ref, float(speed_mps), t.altitude_m)
+        x0 = np.zeros(len(variables))
+        gc = gradient_check(ev, x0) if check_gradients else {}
+        if gc:
+            say(f"optimize-design: gradient check, max relative error {gc['max_rel_error']:.2e}")
+        opt, history = _slsqp(ev, float(max_multiplier), int(max_iter), say)
+        x = np.asarray(opt.x, float)
+        _, s_opt = ev.at(x)
+        values = _file_values(ev, x)
+        design_vehicle(data, values, source="optimum design")  # the optimum must be a valid vehicle file
+        ver, r_fresh = verify_design(model, ev.p_of(x), speed=float(speed_mps), altitude=t.altitude_m,
+                                     tail_pitch=t.tail_pitch, alpha=t.alpha, bound=float(max_multiplier),
+                                     expected_power=s_opt.power)
+    opt_info = {"method": "SLSQP (scipy.optimize.minimize), exact gradients", "success": bool(opt.success),
+                "status": int(opt.status), "message": str(opt.message), "iterations": int(opt.nit),
+                "trim_evaluations": ev.evaluations, "bound_margin": BOUND_MARGIN}
+    res = DesignOptResult(
+        keys=tuple(k.key for k in keys), speed_mps=float(speed_mps), max_multiplier=float(max_multiplier),
+        start_values={v.key.key: v.key.from_si(v.start) for v in variables}, optimum_values=values,
+        bounds={v.key.key: [v.key.from_si(v.lower), v.key.from_si(v.upper)] for v in variables},
+        power_before_W=float(ref.means["power"]), power_after_W=float(ver.get("power_W", s_opt.power)),
+        multipliers_before=_abs_mults(fl0.multipliers[fl0.trivial:]),
+        multipliers_after=ver.get("multipliers", _abs_mults(s_opt.multipliers)), history=history,
+        gradient_check=gc, verification=ver, optimizer=opt_info, trim_after=r_fresh)
+    res.success = bool(opt.success and ver["success"])
+    res.reason = "optimum verified" if res.success else (ver["reason"] if not ver["success"] else
+                                                          f"SLSQP: {opt.message}")
+    res.runtime_s = time.perf_counter() - t_start
+    if not res.success and raise_on_failure:
+        raise DesignOptError(f"design optimisation over {list(res.keys)}", res.reason, int(opt.nit),
+                             {"max_abs_multiplier_excess": max(0.0, s_opt.abs_multipliers[0] - max_multiplier)},
+                             res, "raise --max-iter, narrow the design keys or relax --max-multiplier")
+    return res

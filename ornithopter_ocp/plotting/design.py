@@ -1,0 +1,124 @@
+"""Figure of a design map: the stability boundary (largest |multiplier| = 1), the power and the trim tail
+pitch over the varied keys (line plots for one key; maps with the boundary contour for two; the middle
+slice of the third key for three). Failed designs are marked with a cross."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .common import plt
+
+__all__ = ["plot_design_map"]
+
+_PANELS = (("max_abs_multiplier", "largest |multiplier|", 1.0), ("power_W", "mean power [W]", 1.0),
+           ("tail_pitch_rad", "trim tail pitch [deg]", 180.0 / math.pi))
+
+
+def _grids(d: dict):
+    """Axes values and a quantity-getter over the grid from the map's JSON."""
+    axes = d["axes"]
+    shape = tuple(a["count"] for a in axes)
+
+    def grid(name: str, scale: float = 1.0) -> np.ndarray:
+        out = np.full(shape, np.nan)
+        for r in d["designs"]:
+            v = r.get(name)
+            if v is not None and (name == "max_abs_multiplier" or r["success"]):
+                out[tuple(r["index"])] = float(v) * scale
+        return out
+
+    ok = np.zeros(shape, bool)
+    for r in d["designs"]:
+        ok[tuple(r["index"])] = bool(r["success"])
+    return axes, grid, ok
+
+
+def _line_panels(axs, axes, grid, ok):
+    x = np.asarray(axes[0]["values"])
+    for ax, (name, label, scale) in zip(axs, _PANELS):
+        y = grid(name, scale)
+        ax.plot(x, y, "o-", ms=4)
+        if (~ok).any():
+            fin = y[np.isfinite(y)]
+            low = fin.min() if fin.size else 0.0
+            base = low if name == "max_abs_multiplier" else min(low, 0.0)
+            ax.plot(x[~ok], np.full((~ok).sum(), base), "rx", label="failed")
+            ax.legend(fontsize=8)
+        if name == "max_abs_multiplier":
+            ax.axhline(1.0, color="k", ls="--", lw=1, label="stability boundary")
+            pos = y[np.isfinite(y) & (y > 0)]
+            if pos.size and pos.max() > 10 * pos.min():
+                ax.set_yscale("log")
+        ax.set_xlabel(axes[0]["key"])
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+
+
+def _map_panels(axs, axes, grid, ok, sl):
+    x, y = np.asarray(axes[0]["values"]), np.asarray(axes[1]["values"])
+    mult = grid("max_abs_multiplier")[sl]
+    for ax, (name, label, scale) in zip(axs, _PANELS):
+        z = grid(name, scale)[sl]
+        if np.isfinite(z).any():
+            norm = None
+            pos = z[np.isfinite(z) & (z > 0)]
+            if name == "max_abs_multiplier" and pos.size and pos.max() > 10 * pos.min():
+                from matplotlib.colors import LogNorm
+
+                norm = LogNorm(pos.min(), pos.max())
+            m = ax.pcolormesh(y, x, np.ma.masked_invalid(z), shading="nearest", cmap="viridis", norm=norm)
+            ax.figure.colorbar(m, ax=ax, label=label)
+        finite = np.isfinite(mult)
+        if finite.sum() >= 4 and np.nanmin(mult) < 1.0 < np.nanmax(mult) and min(x.size, y.size) >= 2:
+            ax.contour(y, x, np.where(finite, mult, np.nanmax(mult)), levels=[1.0], colors="r", linewidths=2)
+            ax.plot([], [], "r-", lw=2, label="|mu| = 1")
+            ax.legend(fontsize=8, loc="best")
+        bad = ~ok[sl]
+        if bad.any():
+            yy, xx = np.meshgrid(y, x)
+            ax.plot(yy[bad], xx[bad], "kx", ms=7, label="failed")
+            ax.legend(fontsize=8)
+        ax.set_xlabel(axes[1]["key"])
+        ax.set_ylabel(axes[0]["key"])
+        ax.set_title(label, fontsize=10)
+
+
+def plot_design_map(result, ax=None):
+    """The design map figure.
+
+    Parameters
+    ----------
+    result : DesignMap or dict
+        A :class:`~ornithopter_ocp.design.DesignMap` or its JSON (``axes``, ``designs``).
+    ax : sequence of three Axes, optional
+        Panels for the largest |multiplier| (stability boundary: |mu| = 1, red contour / dashed line), the
+        mean power [W] and the trim tail pitch [deg]; a new figure when omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    d = result.to_json() if hasattr(result, "to_json") else result
+    axes, grid, ok = _grids(d)
+    if ax is None:
+        fig, ax = plt().subplots(1, 3, figsize=(15, 4.4), constrained_layout=True)
+    axs = list(np.ravel(ax))
+    if len(axs) != 3:
+        raise ValueError(f"ax: {len(axs)} Axes; expected 3 (|multiplier|, power, tail pitch)")
+    fig = axs[0].figure
+    title = f"design map: level flight at {d.get('speed_mps', float('nan')):g} m/s"
+    if len(axes) == 1:
+        _line_panels(axs, axes, grid, ok)
+    else:
+        sl = (slice(None), slice(None)) + tuple(a["count"] // 2 for a in axes[2:])
+        if len(axes) > 2:
+            title += "; " + ", ".join(f"{a['key']} = {a['values'][a['count'] // 2]:g}" for a in axes[2:])
+        _map_panels(axs, axes, grid, ok, sl)
+    counts = d.get("counts", {})
+    if counts:
+        title += (f" ({counts.get('success', 0)} of {counts.get('designs', 0)} analysed, "
+                  f"{counts.get('stable', 0)} stable)")
+    fig.suptitle(title, fontsize=11)
+    return fig

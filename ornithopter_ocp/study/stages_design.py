@@ -1,0 +1,96 @@
+"""The design stage: a 1-D design map of the body mass-centre x (level flight at the scenario's level
+airspeed), its stability boundary, power and trim tail pitch (REPORT.md section, ``design_map.png``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .context import Stage, StageResult, StudyContext
+
+__all__ = ["DESIGN", "report_lines", "stage_axis", "DESIGN_KEY"]
+
+#: the key the stage varies
+DESIGN_KEY = "body.mass_centre_x_m"
+#: how far forward of the vehicle's value the map reaches [m]
+SPAN_M = 0.04
+
+
+def stage_axis(vehicle, quick: bool):
+    """The stage's axis: from the vehicle's mass-centre x to ``SPAN_M`` forward of it (5 points; quick mode 3),
+    clipped to the key's bounds."""
+    from ..design_grid import Axis
+    from ..design_model import _plausible_si, design_key
+
+    k = design_key(DESIGN_KEY)
+    c = k.value_of(vehicle)
+    lo, hi = _plausible_si(k, vehicle)
+    start, stop = max(lo, c - SPAN_M), min(hi, c)
+    # from the vehicle's own value forward: the first design (cold start) is the calibrated one
+    return Axis(DESIGN_KEY, float(np.round(stop, 6)), float(np.round(start, 6)), 3 if quick else 5)
+
+
+def _design(ctx: StudyContext) -> StageResult:
+    from ..design import design_map, design_spec
+    from ..plotting.design import plot_design_map
+    from ..results import write_csv
+    from .io import file_sha256
+
+    scen = ctx.scenario
+    spec = design_spec([stage_axis(ctx.vehicle, scen.quick)], vehicle=scen.vehicle_path, scenario=scen,
+                       speed_mps=scen.trim.level_airspeed_mps, chunk_size=5)
+    res = design_map(spec, progress=ctx.progress)
+    data = res.to_json()
+    ctx.write_json("design_map.json", data)
+    header, rows = res.csv_rows()
+    write_csv(ctx.out / "design_map.csv", header, rows)
+    ctx.files["design_map.csv"] = file_sha256(ctx.out / "design_map.csv")
+    ctx.save_figure(plot_design_map(res), "design_map.png")
+    c = data["counts"]
+    bound = "; ".join(f"|mu| = 1 at {b['key']} = {b['value']:.5g} m" for b in data["boundary"]) or "no crossing"
+    summary = (f"design -> {ctx.out}: {c['designs']} designs of {DESIGN_KEY}, {c['success']} analysed, {c['stable']} "
+               f"stable; stability boundary: {bound}")
+    return StageResult("design", summary, ctx.take_files(), data, res, exit_code=0 if c["failed"] == 0 else 2)
+
+
+def _fmt(v, f=".4g"):
+    return "-" if v is None else format(v, f)
+
+
+def report_lines(out) -> list[str]:
+    """REPORT.md section: the design map's table and its stability boundary."""
+    from ..results import read_json
+
+    p = Path(out) / "design_map.json"
+    if not p.exists():
+        return []
+    try:
+        d = read_json(p)
+    except ValueError:
+        return []
+    key = d["vary"][0]
+    lines = ["## Design map", "",
+             f"Each design is the vehicle with `{key}` changed, trimmed in level flight at {d['speed_mps']:g} m/s "
+             "(tail pitch and flapping frequency free, continuation along the map) and analysed by Floquet theory "
+             "(figure `design_map.png`). Stable: every non-trivial multiplier inside the unit circle.", ""]
+    for b in d.get("boundary", []):
+        lines.append(f"Stability boundary (largest |multiplier| = 1): `{b['key']}` = {b['value']:.5g} "
+                     f"({b['direction']} as it grows).")
+    if not d.get("boundary"):
+        lines.append("The largest |multiplier| does not cross 1 over the map.")
+    lines += ["", f"| {key} | trimmed | tail pitch [deg] | frequency [Hz] | power [W] | largest abs(mu) | stable |",
+              "|---|---|---|---|---|---|---|"]
+    for r in d["designs"]:
+        tp = r.get("tail_pitch_rad")
+        if not r["success"]:
+            lines.append(f"| {r['values'][key]:.5g} | no: {r['reason'][:60]} | | | | | |")
+            continue
+        lines.append(f"| {r['values'][key]:.5g} | yes | {_fmt(None if tp is None else math.degrees(tp))} | "
+                     f"{_fmt(r['frequency_hz'])} | {_fmt(r['power_W'])} | {_fmt(r['max_abs_multiplier'], '.5f')} | "
+                     f"{'yes' if r['stable'] else 'no'} |")
+    return lines + [""]
+
+
+DESIGN = Stage("design", ("trim",), ("design_map.json", "design_map.csv", "design_map.png"), _design, None)
