@@ -180,3 +180,25 @@ def test_a_bad_output_folder_is_refused_before_any_computation(tmp_path, capsys,
             main(["trim", "--out", bad])
         assert exit_.value.code == 2
     assert "--out" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,flag", [
+    (["simulate", "--speed", "1e6"], "--speed"),
+    (["simulate", "--steps-per-period", "1"], "--steps-per-period"),
+    (["wing", "--strips", "100000"], "--strips"),
+    (["sweep", "--twist-range-deg", "0", "40", "100000"], "--twist-range-deg"),
+    (["wing", "--config", "/dev/zero"], "/dev/zero"),
+])
+def test_absurd_inputs_are_named_and_refused_before_computing(tmp_path, capsys, argv, flag):
+    if argv[0] in ("simulate", "sweep"):
+        argv = [*argv, "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert flag in err and "expected" in err
+
+
+def test_a_fifo_as_the_vehicle_file_does_not_hang(tmp_path, capsys):
+    fifo = tmp_path / "vehicle.toml"
+    os.mkfifo(fifo)
+    assert main(["wing", "--config", str(fifo)]) == 2
+    assert "not a regular file" in capsys.readouterr().err
