@@ -42,6 +42,15 @@ def rk4_step_function(model: Model, steps_per_period: int, *, compiled: bool = T
 
     ``xt`` is the state with the time appended; the tail pitch is linear from ``u0`` to ``u1``
     over the step.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    steps_per_period : int
+        Steps per wingbeat n.
+    compiled : bool
+        Use the compiled right-hand side when available.
     """
     n = int(steps_per_period)
     if n < 1:
@@ -65,6 +74,17 @@ def rk4_horizon_function(model: Model, steps: int, steps_per_period: int, *, com
 
     ``u0``, ``u1`` are 1 x steps rows (tail pitch at each step's start and end); ``X`` is 6 x
     (steps + 1), the states at the grid times ``t0 + k / (f n)`` including ``x0``.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    steps : int
+        RK4 steps in one call.
+    steps_per_period : int
+        Steps per wingbeat n.
+    compiled : bool
+        Use the compiled right-hand side when available.
     """
     step = rk4_step_function(model, steps_per_period, compiled=compiled)
     acc = step.mapaccum("rk4_steps", int(steps))
@@ -91,6 +111,20 @@ class SimulationResult:
     outputs : dict of ndarray
         ``altitude``, ``airspeed``, ``alpha``, ``flight_path_angle``, ``climb_rate``, ``power``,
         ``force_x``, ``force_z``, ``moment``, ``wing_lift``, ``wing_thrust``, ``tail_alpha``.
+    p : ndarray
+        The model parameters (SI).
+    param_names, state_names : tuple of str
+        Names of the parameters and states.
+    schedule : TailSchedule
+        The tail-pitch schedule flown.
+    method : str
+        ``"rk4"`` or ``"cvodes"``.
+    steps_per_period : int or None
+        RK4 steps per wingbeat (None for CVODES).
+    wall_time_s : float
+        Wall time of the integration [s].
+    info : dict
+        Integrator settings (for example CVODES' tolerances).
     """
 
     t: np.ndarray
@@ -121,7 +155,7 @@ class SimulationResult:
             "altitude_m": o["altitude"],
             "airspeed_mps": o["airspeed"],
             "alpha_rad": o["alpha"],
-            "theta_rad": self.x[:, 2],
+            "theta_rad": self.x[:, list(self.state_names).index("theta")],
             "flight_path_angle_rad": o["flight_path_angle"],
             "climb_rate_mps": o["climb_rate"],
             "power_W": o["power"],
@@ -238,6 +272,18 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
     rtol, atol : float
         CVODES tolerances.
     Other parameters as :func:`simulate`.
+    model : Model
+        The model.
+    x0 : array_like (6,)
+        Start state.
+    duration : float
+        [s].
+    tail : TailSchedule or float
+        Tail pitch schedule, or a constant tail pitch [rad].
+    p : array_like, optional
+        Model parameters (the model's defaults).
+    t0 : float
+        Start time [s] (the flapping phase).
     """
     x0, p = _validate(model, x0, duration, p)
     sched = tail if isinstance(tail, TailSchedule) else TailSchedule.constant(float(tail))
@@ -271,7 +317,19 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
 
 
 def level_flight_state(speed: float, alpha: float, altitude: float, x_e: float = 0.0) -> np.ndarray:
-    """State of level flight (flight-path angle 0) at airspeed [m/s], angle of attack [rad], altitude [m]."""
+    """State of level flight (flight-path angle 0) at airspeed [m/s], angle of attack [rad], altitude [m].
+
+    Parameters
+    ----------
+    speed : float
+        Airspeed [m/s], > 0.
+    alpha : float
+        Angle of attack (the pitch attitude in level flight) [rad].
+    altitude : float
+        [m].
+    x_e : float
+        Horizontal position [m].
+    """
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f"speed = {speed!r}; expected a finite airspeed > 0 [m/s]")
     return np.array([x_e, -altitude, alpha, speed * math.cos(alpha), speed * math.sin(alpha), 0.0])

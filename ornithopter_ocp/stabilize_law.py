@@ -20,6 +20,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import interpolate_nodes
+from .dynamics import STATE_NAMES
 
 __all__ = ["FeedbackLaw", "Gust", "Flight", "fly"]
 
@@ -43,6 +44,20 @@ class FeedbackLaw:
         reference is its polynomial (otherwise linear between the samples).
     tail_lower, tail_upper : float
         Saturation [rad].
+    state_index : tuple of int
+        Positions of ``states`` in the model's state vector.
+    K : ndarray (M, n)
+        The gains at ``t_gain``.
+    x_ref : ndarray (n, L)
+        The reference of the fed-back states at ``t_ref``.
+    delta_ref : ndarray (L,)
+        The reference tail pitch at ``t_ref`` [rad].
+    integral_of : str or None
+        The state whose integral is fed back.
+    K_integral : ndarray (M,) or None
+        The integral action's gain at ``t_gain``.
+    name : str
+        The law's name.
     """
 
     states: tuple
@@ -84,12 +99,24 @@ class FeedbackLaw:
         return np.mod(t, self.period) if self.period is not None else t
 
     def gains(self, t) -> np.ndarray:
-        """K at times t, shape (len(t), n)."""
+        """K at times t, shape (len(t), n).
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+        """
         s = self._time(t)
         return np.stack([np.interp(s, self.t_gain, self.K[:, i]) for i in range(len(self.states))], axis=1)
 
     def reference(self, t) -> tuple[np.ndarray, np.ndarray]:
-        """``x_ref`` (n, len(t)) and ``delta_ref`` (len(t),) at times t."""
+        """``x_ref`` (n, len(t)) and ``delta_ref`` (len(t),) at times t.
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+        """
         s = self._time(t)
         if self.mesh is not None and self.period is not None:
             xr = interpolate_nodes(self.mesh, self.x_ref, s / self.period)
@@ -98,14 +125,30 @@ class FeedbackLaw:
         return xr, np.interp(s, self.t_ref, self.delta_ref)
 
     def integral_gains(self, t) -> np.ndarray:
-        """The integral action's gain at times t (zeros without one)."""
+        """The integral action's gain at times t (zeros without one).
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+        """
         if self.K_integral is None:
             return np.zeros(np.size(t))
         return np.interp(self._time(t), self.t_gain, self.K_integral)
 
     def command(self, t, X, integral=None) -> tuple[np.ndarray, np.ndarray]:
         """Unsaturated and saturated tail pitch [rad] at times t, states X (len(t) x nx) and, with an
-        integral action, its state (len(t),)."""
+        integral action, its state (len(t),).
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+        X : ndarray (len(t), nx)
+            States.
+        integral : ndarray (len(t),), optional
+            The integral action's state.
+        """
         X = np.atleast_2d(np.asarray(X, float))
         xr, dr = self.reference(t)
         raw = dr + np.einsum("ki,ik->k", self.gains(t), X[:, list(self.state_index)].T - xr)
@@ -130,7 +173,17 @@ class FeedbackLaw:
 class Gust:
     """A 1-cosine vertical gust: ``w_g = amplitude/2 (1 - cos(2 pi (t - start)/duration))`` within
     [start, start + duration], zero outside. ``amplitude`` [m/s] is upward positive (an updraft); the
-    model's ``wind_z`` (down +) is ``-w_g``."""
+    model's ``wind_z`` (down +) is ``-w_g``.
+
+    Attributes
+    ----------
+    amplitude : float
+        Peak updraft [m/s] (upward positive).
+    duration : float
+        [s].
+    start : float
+        Start time [s].
+    """
 
     amplitude: float
     duration: float
@@ -174,6 +227,16 @@ class Flight:
         Largest excursion of the applied tail pitch beyond its limits at any RK4 stage [rad] (0 when held).
     saturated_fraction : float
         Share of the RK4 stages at which the command was clipped.
+    name : str
+        The flight's name.
+    x : ndarray (n, 6)
+        The states at ``t``.
+    tail_lower, tail_upper : float
+        The law's saturation [rad].
+    steps_per_period : int
+        RK4 steps per wingbeat.
+    info : dict
+        Additions.
     """
 
     name: str
@@ -189,11 +252,17 @@ class Flight:
     saturated_fraction: float
     steps_per_period: int
     info: dict = field(default_factory=dict)
+    state_names: tuple = STATE_NAMES
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Pitch attitude [rad] over time."""
+        return self.x[:, self.state_names.index("theta")]
 
     def to_json(self) -> dict:
         """Public JSON (time histories and the limit bookkeeping)."""
         return {"name": self.name, "t_s": self.t, "x": self.x, "altitude_m": self.altitude,
-                "theta_rad": self.x[:, 2], "tail_pitch_rad": self.tail_pitch, "tail_command_rad": self.tail_command,
+                "theta_rad": self.theta, "tail_pitch_rad": self.tail_pitch, "tail_command_rad": self.tail_command,
                 "wind_z_mps": self.wind_z, "tail_limits_rad": [self.tail_lower, self.tail_upper],
                 "limit_violation_rad": self.limit_violation, "saturated_fraction": self.saturated_fraction,
                 "method": f"RK4, {self.steps_per_period} steps per wingbeat, law and wind at every stage",
@@ -265,6 +334,8 @@ def fly(model, law: FeedbackLaw, x0, duration: float, *, p=None, wind=None, step
         ``wind(t) -> (wind_x, wind_z)`` [m/s] (for example a :class:`Gust`).
     steps_per_period : int
         RK4 steps per wingbeat (>= 8).
+    name : str, optional
+        The flight's name (the law's when omitted).
     """
     d = model.description
     x0 = np.asarray(x0, float).ravel()
@@ -307,4 +378,5 @@ def fly(model, law: FeedbackLaw, x0, duration: float, *, p=None, wind=None, step
     return Flight(name=name or law.name, t=t, x=X, tail_pitch=applied, tail_command=command, wind_z=wz[::2],
                   altitude=-X[:, d.index("states", "z_E")], tail_lower=law.tail_lower, tail_upper=law.tail_upper,
                   limit_violation=viol, saturated_fraction=clipped, steps_per_period=int(steps_per_period),
-                  info={"integral_state": zeta} if law.integral_of is not None else {})
+                  info={"integral_state": zeta} if law.integral_of is not None else {},
+                  state_names=tuple(d.state_names))

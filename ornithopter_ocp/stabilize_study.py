@@ -49,7 +49,13 @@ LIMIT_TOL = 1e-12
 
 
 def tracking_weights(max_tail_pitch: float = math.radians(10.0)) -> LqrWeights:
-    """The tracking law's Bryson weights (:data:`TRACKING_MAX_DEVIATIONS`, ``max_tail_pitch`` [rad])."""
+    """The tracking law's Bryson weights (:data:`TRACKING_MAX_DEVIATIONS`, ``max_tail_pitch`` [rad]).
+
+    Parameters
+    ----------
+    max_tail_pitch : float
+        Largest tail-pitch deviation [rad] (Bryson's rule for R).
+    """
     return LqrWeights(max_deviation=dict(TRACKING_MAX_DEVIATIONS), max_tail_pitch=max_tail_pitch)
 
 
@@ -120,7 +126,13 @@ class StabilizationResult:
                     "relation": op} for k, (v, op) in out.items()}
 
     def to_json(self, *, histories: bool = True) -> dict:
-        """The ``stabilize --json`` object: trim, orbit, gain, multipliers, weights, gust, tracking, checks."""
+        """The ``stabilize --json`` object: trim, orbit, gain, multipliers, weights, gust, tracking, checks.
+
+        Parameters
+        ----------
+        histories : bool
+            Include the flights' time histories.
+        """
         c = lambda v: [[complex(z).real, complex(z).imag] for z in v]  # noqa: E731
         tr, d = self.trim, self.trim.model.description
         dev, cmd = self.gust_tail_deviation()
@@ -139,8 +151,8 @@ class StabilizationResult:
                 "gust": {**self.gust.to_json(), "max_tail_deviation_rad": dev, "max_tail_command_deviation_rad": cmd,
                          "open_loop_altitude_range_m": float(np.ptp(self.gust_open.altitude)),
                          "closed_loop_altitude_range_m": float(np.ptp(self.gust_closed.altitude)),
-                         "open_loop_pitch_range_rad": float(np.ptp(self.gust_open.x[:, 2])),
-                         "closed_loop_pitch_range_rad": float(np.ptp(self.gust_closed.x[:, 2]))}}
+                         "open_loop_pitch_range_rad": float(np.ptp(self.gust_open.theta)),
+                         "closed_loop_pitch_range_rad": float(np.ptp(self.gust_closed.theta))}}
         if histories:
             data["gust"]["flights"] = {"open_loop": _thin(self.gust_open), "closed_loop": _thin(self.gust_closed)}
         if self.tracking is not None:
