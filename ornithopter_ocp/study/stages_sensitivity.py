@@ -41,6 +41,15 @@ def _sensitivity(ctx: StudyContext) -> StageResult:
     return StageResult("sensitivity", summary, ctx.take_files(), data, data)
 
 
+def _why(reason: str) -> str:
+    """The reason a variant was not trimmed, short enough for a table cell (whole clauses only)."""
+    text = reason.replace("|", "/").split(" (the Newton")[0]
+    if len(text) <= 90:
+        return text
+    clauses = text.split("; ")
+    return "; ".join(clauses[:2]) if len("; ".join(clauses[:2])) <= 110 else clauses[0][:110]
+
+
 def _fmt(v, unit=""):
     return "-" if v is None else f"{v:.3g}{unit}"
 
@@ -72,7 +81,7 @@ def report_lines(out) -> list[str]:
              f"{_fmt(b['short_period_s'])} ({_fmt(b['short_period_damping'])}) | |"]
     for r in d["variants"]:
         if not r["success"]:
-            lines.append(f"| {r['group']}: {r['label']} | not trimmed | | | | | {r['reason'][:60]} |")
+            lines.append(f"| {r['group']}: {r['label']} | not trimmed | | | | | {_why(r['reason'])} |")
             continue
         moves = (f"short period {_toward(b['short_period_s'], r['short_period_s'], paper.get('short_period_s'))}, "
                  f"phugoid {_toward(b['phugoid_period_s'], r['phugoid_period_s'], paper.get('phugoid_period_s'))}")
