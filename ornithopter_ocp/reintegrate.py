@@ -2,8 +2,8 @@
 
 The orbit's start state is integrated over one period with CVODES (Adams, rtol = atol = 1e-12 by
 default) in normalised time, with the cycle means of the requested outputs as quadratures; the
-periodicity residual is ``max |x(T) - x(0)|`` over the periodic states (scaled by each state's
-characteristic scale), and the re-integrated means are compared with the targets.
+periodicity residual is ``max |x(T) - x(0)|`` over the periodic states (SI, absolute:
+the states are O(1) in SI here), and the re-integrated means are compared with the targets.
 
 The integrator is built once per system and list of outputs (:class:`Reintegrator`) and reused.
 """

@@ -48,7 +48,9 @@ def stage_plan():
     return plan
 
 
-STAGES = ("sweep", "calibration", "trim", "trim_curve", "modes", "mass", "simulate", "levelup")
+#: the stages of the paper study, in order (the later ones only when their modules are installed: see stage_plan)
+STAGES = ("sweep", "calibration", "trim", "trim_curve", "modes", "mass", "simulate", "levelup", "branches",
+          "sensitivity", "stabilize", "design")
 
 
 def _hash(*parts) -> str:

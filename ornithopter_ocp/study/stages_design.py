@@ -14,13 +14,13 @@ __all__ = ["DESIGN", "report_lines", "stage_axis", "DESIGN_KEY"]
 
 #: the key the stage varies
 DESIGN_KEY = "body.mass_centre_x_m"
-#: how far forward of the vehicle's value the map reaches [m]
+#: how far aft of the vehicle's value the map reaches [m]
 SPAN_M = 0.04
 
 
 def stage_axis(vehicle, quick: bool):
-    """The stage's axis: from the vehicle's mass-centre x to ``SPAN_M`` forward of it (5 points; quick mode 3),
-    clipped to the key's bounds."""
+    """The stage's axis: from the vehicle's mass-centre x to ``SPAN_M`` aft of it (x is positive forward;
+    5 points, quick mode 3), clipped to the key's bounds."""
     from ..design_grid import Axis
     from ..design_model import _plausible_si, design_key
 
@@ -28,7 +28,7 @@ def stage_axis(vehicle, quick: bool):
     c = k.value_of(vehicle)
     lo, hi = _plausible_si(k, vehicle)
     start, stop = max(lo, c - SPAN_M), min(hi, c)
-    # from the vehicle's own value forward: the first design (cold start) is the calibrated one
+    # from the vehicle's own value aft: the first design (cold start) is the calibrated one
     return Axis(DESIGN_KEY, float(np.round(stop, 6)), float(np.round(start, 6)), 3 if quick else 5)
 
 
