@@ -101,6 +101,8 @@ def replay(model, trim, *, steps_deg=(-4.0, 0.0), times=(7.5, 12.5), duration: f
     steps_per_period : int
         RK4 steps per wingbeat.
     """
+    if not getattr(trim, "success", False):
+        raise ValueError("trim is not verified (success=False); expected a verified trim to replay from")
     if len(steps_deg) != len(times):
         raise ValueError(f"steps_deg = {steps_deg} for times = {times}; expected one step per time")
     d = model.description
