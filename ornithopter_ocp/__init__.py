@@ -17,6 +17,8 @@ from importlib.metadata import PackageNotFoundError, version
 from .bvp import PeriodicSystem
 from .collocation import Mesh
 from .design import DesignMap, DesignSpec, design_map, design_spec
+from .design_opt import DesignOptError, DesignOptResult, optimize_design
+from .design_sens import TrimSensitivity, trim_sensitivity
 from .dynamics import Model, build_model
 from .floquet import FloquetError, FloquetResult, Mode, floquet
 from .model import ModelDescription, PeriodSpec, Variable
@@ -97,4 +99,9 @@ __all__ = [
     "stabilize",
     "track_plan",
     "tracking_law",
+    "DesignOptError",
+    "DesignOptResult",
+    "optimize_design",
+    "TrimSensitivity",
+    "trim_sensitivity",
 ]

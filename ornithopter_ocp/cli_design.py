@@ -50,7 +50,7 @@ def _add_optimize(sub, fmt, common) -> None:
     o.add_argument("--speed", type=float, default=8.0, help="level-flight mean airspeed [m/s]")
     o.add_argument("--max-multiplier", type=float, default=0.9,
                    help="bound on every non-trivial |Floquet multiplier|")
-    o.add_argument("--max-iter", type=int, default=40, help="optimiser iterations at most")
+    o.add_argument("--max-iter", type=int, default=80, help="optimiser iterations at most")
     o.add_argument("--no-gradient-check", action="store_true",
                    help="skip the finite-difference check of the exact gradients at the start")
     o.add_argument("--no-progress", action="store_true", help="no per-iteration lines on stderr")

@@ -27,7 +27,7 @@ import numpy as np
 
 from .design_grid import LEVEL_FREE_KEYS
 from .design_model import _plausible_si, build_design_model, design_keys, design_p, design_vehicle
-from .design_sens import trim_sensitivity
+from .design_sens import LEVEL_FREE, LEVEL_TARGETS, _abs_mults, gradient_check, trim_sensitivity, verify_design
 from .interrupts import interruptible
 from .results import to_jsonable
 from .solver import SolverError
@@ -37,8 +37,6 @@ __all__ = ["DesignOptError", "DesignVariable", "DesignOptResult", "optimize_desi
            "OBJECTIVES", "LEVEL_FREE", "LEVEL_TARGETS"]
 
 OBJECTIVES = ("power",)
-LEVEL_FREE = ("tail_pitch", "frequency")
-LEVEL_TARGETS = ("mean_airspeed", "mean_climb_rate")
 #: margin kept inside the multiplier bound by the optimiser (so that the verified optimum is inside it)
 BOUND_MARGIN = 1e-5
 
@@ -110,10 +108,6 @@ class DesignOptResult:
         return to_jsonable(d)
 
 
-def _abs_mults(mu) -> list:
-    return [{"multiplier": [complex(m).real, complex(m).imag], "abs": abs(complex(m))} for m in mu]
-
-
 def check_inputs(free, *, objective: str, speed_mps: float, max_multiplier: float, max_iter: int) -> None:
     """Reject bad inputs before any solve (ValueError / ConfigError naming the field and the expectation)."""
     if objective not in OBJECTIVES:
@@ -167,6 +161,7 @@ class _Evaluator:
         self.start, self.last, self.last_x = start, start, np.zeros(len(variables))
         self.cache: dict = {}
         self.evaluations = 0
+        self.failures: list = []
 
     def p_of(self, x) -> np.ndarray:
         p = self.p0.copy()
@@ -179,11 +174,18 @@ class _Evaluator:
         return {v.key.key: v.start + v.scale * float(xi) for v, xi in zip(self.vars, x)}
 
     def _solve(self, p, guess):
-        r = self.prob.solve([self.speed, 0.0], p=p, guess=guess, altitude=self.altitude, check=False,
-                            raise_on_failure=False)
-        return r if r.record.converged else None
+        """Newton from the warm start only (no cold starts, no IPOPT fallback: a failure is quick)."""
+        from .refine import solve_verified
 
-    def trim_at(self, x, max_halvings: int = 5):
+        prob = self.prob
+        theta = np.concatenate([p, [guess.tail_pitch]])
+        targets = dict(zip(LEVEL_TARGETS, (self.speed, 0.0)))
+        start = prob._start(self.altitude)
+        res = solve_verified(prob.cache, prob._warm_guess(guess, theta, self.altitude), mesh=prob.mesh, p=theta,
+                             free=LEVEL_FREE, targets=targets, start=start, verify=False, fallback=False)
+        return prob._result(res, targets, {"warm_start": 1.0}) if res.record.converged else None
+
+    def trim_at(self, x, max_halvings: int = 3):
         """The trim at x: warm-started from the last trim, else by continuation along the straight path from
         the last design (sub-steps halved until each converges)."""
         x = np.asarray(x, float)
@@ -211,80 +213,84 @@ class _Evaluator:
     def at(self, x):
         key = tuple(np.round(np.asarray(x, float), 14))
         if key not in self.cache:
-            r = self.trim_at(x)
+            try:
+                r = self.trim_at(x)
+            except DesignOptError as exc:
+                self.cache[key] = exc
+                raise
             cols = {v.key.key: v.columns for v in self.vars}
             self.cache[key] = (r, trim_sensitivity(r, cols))
             self.last, self.last_x = r, np.asarray(x, float).copy()
             self.evaluations += 1
+        if isinstance(self.cache[key], DesignOptError):
+            raise self.cache[key]
         return self.cache[key]
 
 
-def gradient_check(ev: _Evaluator, x0, step: float = 1e-3) -> dict:
-    """Exact gradients of the power and of max |mu| against central differences of re-solved trims.
-
-    Parameters
-    ----------
-    ev : _Evaluator
-    x0 : ndarray
-        Scaled design point.
-    step : float
-        Difference step in scaled units (``step * scale`` in SI).
-    """
-    _, s0 = ev.at(x0)
-    rows, worst = [], 0.0
-    for j, v in enumerate(ev.vars):
-        e = np.zeros(len(ev.vars))
-        e[j] = step
-        sp, sm = ev.at(x0 + e)[1], ev.at(x0 - e)[1]
-        h = 2 * step * v.scale
-        fd_p, fd_mu = (sp.power - sm.power) / h, (sp.abs_multipliers[0] - sm.abs_multipliers[0]) / h
-        ex_p, ex_mu = float(s0.dpower[j]), float(s0.dabs_multipliers[0, j])
-        err_p = abs(ex_p - fd_p) / max(abs(fd_p), 1e-8)
-        err_mu = abs(ex_mu - fd_mu) / max(abs(fd_mu), 1e-8)
-        worst = max(worst, err_p, err_mu)
-        rows.append({"key": v.key.key, "step_si": step * v.scale, "dpower_exact": ex_p, "dpower_fd": fd_p,
-                     "dpower_rel_error": err_p, "dmax_abs_mu_exact": ex_mu, "dmax_abs_mu_fd": fd_mu,
-                     "dmax_abs_mu_rel_error": err_mu})
-    return {"method": "central differences of re-solved trims (warm-started Newton)", "keys": rows,
-            "max_rel_error": worst}
-
-
-def _slsqp(ev: _Evaluator, bound: float, max_iter: int, say) -> tuple:
-    """SLSQP on the scaled variables; returns (scipy result, history)."""
+def _slsqp_box(ev: _Evaluator, x0, box, bound: float, max_iter: int, P0: float, record):
+    """One SLSQP run from x0 within the box [(lo, hi), ...] (scaled units)."""
     from scipy.optimize import minimize
 
-    x0 = np.zeros(len(ev.vars))
-    P0 = ev.at(x0)[1].power
     scale = np.array([v.scale for v in ev.vars])
-    lo = [(v.lower - v.start) / v.scale for v in ev.vars]
-    hi = [(v.upper - v.start) / v.scale for v in ev.vars]
-    history = []
+    return minimize(lambda x: ev.at(x)[1].power / P0, x0, jac=lambda x: ev.at(x)[1].dpower * scale / P0,
+                    method="SLSQP", bounds=box, callback=record, options={"maxiter": max_iter, "ftol": 1e-10},
+                    constraints=[{"type": "ineq",
+                                  "fun": lambda x: np.array([bound - BOUND_MARGIN - ev.at(x)[1].abs_multipliers[0]]),
+                                  "jac": lambda x: -(ev.at(x)[1].dabs_multipliers[0] * scale)[None, :]}])
 
-    def fun(x):
-        return ev.at(x)[1].power / P0
 
-    def jac(x):
-        return ev.at(x)[1].dpower * scale / P0
+def _slsqp(ev: _Evaluator, bound: float, max_iter: int, say, radius: float = 1.0, outer: int = 12) -> tuple:
+    """SLSQP on the scaled variables inside a trust box (radius in scaled units) around the current design,
+    re-centred after each run; a run that steps to a design without a level trim shrinks the box.
 
-    def con(x):
-        return np.array([bound - BOUND_MARGIN - ev.at(x)[1].abs_multipliers[0]])
+    Returns
+    -------
+    (scipy OptimizeResult of the last run with ``nit`` the total iterations, history)
+    """
+    x = np.zeros(len(ev.vars))
+    P0 = ev.at(x)[1].power
+    lo = np.array([(v.lower - v.start) / v.scale for v in ev.vars])
+    hi = np.array([(v.upper - v.start) / v.scale for v in ev.vars])
+    history, nit, res = [], 0, None
 
-    def con_jac(x):
-        return -(ev.at(x)[1].dabs_multipliers[0] * scale)[None, :]
-
-    def record(x):
-        r, s = ev.at(x)
-        row = {"iteration": len(history) + 1, "values": _file_values(ev, x), "power_W": s.power,
+    def record(xk):
+        r, s = ev.at(xk)
+        row = {"iteration": len(history) + 1, "values": _file_values(ev, xk), "power_W": s.power,
                "max_abs_multiplier": float(s.abs_multipliers[0]), "tail_pitch_rad": r.tail_pitch,
-               "frequency_hz": 1.0 / r.period_s, "evaluations": ev.evaluations}
+               "frequency_hz": 1.0 / r.period_s, "evaluations": ev.evaluations, "trust_radius": radius}
         history.append(row)
         vals = ", ".join(f"{k} = {v:.6g}" for k, v in row["values"].items())
         say(f"optimize-design iteration {row['iteration']}: {vals}; power {s.power:.5f} W, "
-            f"max |mu| {row['max_abs_multiplier']:.5f}")
+            f"max |mu| {row['max_abs_multiplier']:.5f} (trust radius {radius:g})")
 
-    res = minimize(fun, x0, jac=jac, method="SLSQP", bounds=list(zip(lo, hi)),
-                   constraints=[{"type": "ineq", "fun": con, "jac": con_jac}], callback=record,
-                   options={"maxiter": max_iter, "ftol": 1e-9})
+    for _ in range(outer):
+        box_lo, box_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
+        try:
+            res = _slsqp_box(ev, x, list(zip(box_lo, box_hi)), bound, min(10, max_iter - nit), P0, record)
+        except DesignOptError as exc:
+            ev.failures.append({"trust_radius": radius, "reason": str(exc)[:300]})
+            radius *= 0.5
+            if radius < 1e-3:
+                raise
+            continue
+        nit += int(res.nit)
+        xn = np.asarray(res.x, float)
+        at_box = np.any((np.abs(xn - box_lo) < 1e-7) & (box_lo > lo + 1e-9)) or \
+            np.any((np.abs(xn - box_hi) < 1e-7) & (box_hi < hi - 1e-9))
+        moved = float(np.abs(xn - x).max())
+        x = xn
+        if res.success and not at_box:
+            break
+        if nit >= max_iter:
+            break
+        radius = radius * 2.0 if at_box else radius
+        if moved < 1e-9 and not at_box:
+            break
+    if res is None:
+        raise DesignOptError("design optimisation", "every optimiser run stepped to designs without a level trim",
+                             nit, {}, None, "narrow the bounds or relax --max-multiplier")
+    res.nit = nit
+    res.x = x
     return res, history
 
 
@@ -292,36 +298,14 @@ def _file_values(ev: _Evaluator, x) -> dict:
     return {v.key.key: v.key.from_si(v.start + v.scale * float(xi)) for v, xi in zip(ev.vars, x)}
 
 
-def verify_design(model, p, *, speed, altitude, tail_pitch, alpha, bound, expected_power) -> tuple[dict, object]:
-    """A fresh level trim at a design (a new :class:`TrimProblem`, cold start, CVODES-verified) and its
-    Floquet analysis; returns (the verification record, the trim)."""
-    from .floquet import floquet
-    from .trim import TrimProblem
-
-    prob = TrimProblem(model, free=LEVEL_FREE, targets=LEVEL_TARGETS)
-    r = prob.solve([speed, 0.0], p=p, tail_pitch=tail_pitch, altitude=altitude, guess_speed=speed, guess_alpha=alpha,
-                   raise_on_failure=False)
-    out = {"method": "new TrimProblem, cold start from the scenario's start, CVODES re-integration; Floquet "
-                     "analysis of that trim", "trim_success": bool(r.success), "trim_status": r.record.describe()}
-    if not r.success:
-        return dict(out, success=False, reason=f"fresh trim failed: {r.record.describe()}"), r
-    fl = floquet(model, r)
-    mu = fl.multipliers[fl.trivial:]
-    dp = abs(r.means["power"] - expected_power) / abs(expected_power)
-    out.update(power_W=r.means["power"], power_rel_difference=dp, tail_pitch_rad=r.tail_pitch,
-               frequency_hz=1.0 / r.period_s, mean_airspeed_mps=r.means["airspeed"],
-               mean_climb_rate_mps=r.means["climb_rate"], periodicity_residual=r.periodicity_residual,
-               mesh_intervals=r.mesh.intervals, floquet_success=bool(fl.success), multipliers=_abs_mults(mu),
-               max_abs_multiplier=fl.max_abs_multiplier, modes=[m.to_json() for m in fl.modes])
-    fails = []
-    if not fl.success:
-        fails.append(f"Floquet checks failed: {fl.record.describe()}")
-    if not fl.max_abs_multiplier <= bound + 1e-9:
-        fails.append(f"max |mu| {fl.max_abs_multiplier:.6g} > {bound:g}")
-    if dp > 1e-5:
-        fails.append(f"fresh power {r.means['power']:.6g} W differs from the optimiser's {expected_power:.6g} W "
-                     f"by {dp:.2e} (another trim branch?)")
-    return dict(out, success=not fails, reason="; ".join(fails) or "verified"), r
+def _failure_reason(opt, ver, s_opt, bound: float) -> str:
+    parts = [] if ver["success"] else [ver["reason"]]
+    if not opt.success:
+        parts.append(f"SLSQP: {opt.message} (status {opt.status})")
+    if s_opt.abs_multipliers[0] > bound:
+        parts.append(f"the smallest max |mu| the optimiser reached is {s_opt.abs_multipliers[0]:.5f}: the bound "
+                     "may be out of reach with these keys (add keys or relax --max-multiplier)")
+    return "; ".join(parts)
 
 
 def _load(vehicle, scenario):
@@ -355,7 +339,7 @@ def _reference(model, p0, speed, t):
 
 
 def optimize_design(free, *, vehicle=None, scenario=None, speed_mps: float = 8.0, max_multiplier: float = 0.9,
-                    objective: str = "power", max_iter: int = 40, check_gradients: bool = True, say=None,
+                    objective: str = "power", max_iter: int = 80, check_gradients: bool = True, say=None,
                     raise_on_failure: bool = True) -> DesignOptResult:
     """Minimise the level-flight cycle-mean power over vehicle-file keys with max |mu| <= ``max_multiplier``.
 
@@ -419,7 +403,8 @@ def optimize_design(free, *, vehicle=None, scenario=None, speed_mps: float = 8.0
                                      expected_power=s_opt.power)
     opt_info = {"method": "SLSQP (scipy.optimize.minimize), exact gradients", "success": bool(opt.success),
                 "status": int(opt.status), "message": str(opt.message), "iterations": int(opt.nit),
-                "trim_evaluations": ev.evaluations, "bound_margin": BOUND_MARGIN}
+                "trim_evaluations": ev.evaluations, "bound_margin": BOUND_MARGIN,
+                "untrimmable_designs_tried": ev.failures}
     res = DesignOptResult(
         keys=tuple(k.key for k in keys), speed_mps=float(speed_mps), max_multiplier=float(max_multiplier),
         start_values={v.key.key: v.key.from_si(v.start) for v in variables}, optimum_values=values,
@@ -429,8 +414,7 @@ def optimize_design(free, *, vehicle=None, scenario=None, speed_mps: float = 8.0
         multipliers_after=ver.get("multipliers", _abs_mults(s_opt.multipliers)), history=history,
         gradient_check=gc, verification=ver, optimizer=opt_info, trim_after=r_fresh)
     res.success = bool(opt.success and ver["success"])
-    res.reason = "optimum verified" if res.success else (ver["reason"] if not ver["success"] else
-                                                          f"SLSQP: {opt.message}")
+    res.reason = "optimum verified" if res.success else _failure_reason(opt, ver, s_opt, float(max_multiplier))
     res.runtime_s = time.perf_counter() - t_start
     if not res.success and raise_on_failure:
         raise DesignOptError(f"design optimisation over {list(res.keys)}", res.reason, int(opt.nit),
