@@ -1,71 +1,65 @@
-"""Time the Floquet monodromy of the paper trim: collocation condensation and CVODES sensitivities
-against central finite differences of solve_ivp (DOP853).
+"""Time the Floquet analysis of the paper trim: ``oo.floquet(model, trim)`` and the collocation monodromy,
+against a finite-differenced ``solve_ivp`` monodromy in the same run, with the multipliers checked against a
+tight CVODES sensitivity monodromy.
 
-Trim: ``TrimProblem(build_model(), intervals=48, degree=6).solve([0.0])`` (free tail pitch, zero
-mean climb rate, default parameters, T = 0.125 s). Every method computes the 6 x 6 monodromy
-Phi = dx(T)/dx(0) of that orbit; the Floquet multipliers compared are the eigenvalues of the
-reduced block Phi[2:6, 2:6] (theta, u, w, q), matched nearest to the reference.
+Trim: the paper trim of the shipped scenario (``ornithopter_ocp.study.stages_trim.paper_trim(model, scenario,
+search_others=False)``; free tail pitch, level flight, ``Mesh(48, 6)``). The multipliers compared are the
+eigenvalues of the periodic-state block of the monodromy Phi = dx(T)/dx(0), matched nearest to the reference.
 
-Methods (wall clock of what a user calls, the trim itself not included):
+Timed (the trim itself not included):
 
-* ``collocation`` -- ``jacobian_at_nodes(model, r)`` + ``monodromy_collocation(A, N, d, scheme, T)``
-  on the trim's own nodes (no integration);
-* ``sensitivity`` -- ``monodromy_sensitivity(ode, r.x0, concat(r.p, [delta]), 0, T, rtol=atol=1e-12)``
-  (CVODES forward sensitivities; the casadi ODE Function is built inside the timed call, as in
-  ``floquet()``);
-* ``fd_dop853`` -- baseline: central differences (step 1e-6 * max(1, |x0_i|)) of one period of
-  ``scipy.integrate.solve_ivp(method="DOP853", rtol=1e-10, atol=1e-12)`` on the numpy wrapper
-  ``lambda t, x: np.array(model.rhs(t, x, delta, p)).ravel()`` from r.x0: 12 integrations.
+* ``floquet`` -- the default ``oo.floquet(model, trim)`` (fast path: condensation, modes and labels, the
+  Liouville check); its first call in the process is shown apart;
+* ``collocation`` -- ``jacobian_at_nodes`` (df/dx at the trim's collocation points, the Jacobian Function
+  built once) + ``monodromy_collocation`` (condensation, no integration); the condensation alone and the
+  Jacobian evaluation with the Function built inside the call (as ``floquet`` does) are shown too;
+* ``collocation (A from model.compiled_jacobian)`` -- for comparison, the same condensation with df/dx from
+  the planner's compiled per-point Jacobian ``model.compiled_jacobian()`` (mapped over the points);
+* ``sensitivity`` -- ``monodromy_sensitivity`` (CVODES forward sensitivities, rtol = atol = 1e-12, the
+  check of ``floquet(..., verify=True)``);
+* baseline ``fd_dop853`` -- central differences (step 1e-6 max(1, |x0_i|)) of one period of
+  ``scipy.integrate.solve_ivp(method="DOP853", rtol=1e-10, atol=1e-12)`` on the numpy wrapper of
+  ``model.rhs`` from the trim's x0 (12 integrations).
 
-Reference multipliers: the collocation route on a finer trim (96 intervals, degree 6, warm-started
-from the 48 x 6 trim); cross-checked against CVODES sensitivities at rtol = atol = 1e-13 from the
-48 x 6 trim's x0 (both printed).
+Reference multipliers: ``monodromy_sensitivity`` at rtol = atol = :data:`REF_TOL` from the trim's x0 (its
+own floor, against rtol = atol = 1e-12, is printed); the multipliers of the refined trim ``Mesh(96, 6)``
+are printed beside as a second opinion.
 
-Timed runs are interleaved (one run of every method per round), :data:`REPEATS` rounds, median
-reported (best in brackets). Targets printed as MET / NOT MET: collocation under
-:data:`COLLOC_TARGET` s with multiplier error below :data:`MULT_ACCURACY`, and at least
-:data:`FD_SPEEDUP` times faster than the baseline.
+Targets (MET / MISSED): ``floquet`` under :data:`FLOQUET_TARGET` s; collocation monodromy under
+:data:`COLLOC_TARGET` s with multiplier error below :data:`MULT_ACCURACY`. Ratios are baseline / method.
 
-Run as ``python benchmarks/bench_floquet.py [--repeats 5]``.
+Run as ``python benchmarks/bench_floquet.py [--repeats 15]``; writes ``benchmarks/results/bench_floquet.json``.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
+import sys
 import time
 
 import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ornithopter_ocp.dynamics import REDUCED, build_model
+import ornithopter_ocp as oo
+from ornithopter_ocp.collocation import Mesh
 from ornithopter_ocp.floquet import jacobian_at_nodes
 from ornithopter_ocp.monodromy import monodromy_collocation, monodromy_sensitivity
-from ornithopter_ocp.trim import TrimProblem
+from ornithopter_ocp.study.scenario import load_scenario
+from ornithopter_ocp.study.stages_trim import paper_trim
 
-MESH = (48, 6)
-REF_MESH = (96, 6)
+from _common import header, stats, target_line, timed, write_results
+
+REF_TOL = 1e-13
 SENS_TOL = 1e-12
-XCHECK_TOL = 1e-13
-FD_RTOL, FD_ATOL = 1e-10, 1e-12
-FD_STEP = 1e-6
-REPEATS = 5
-#: targets
-COLLOC_TARGET = 0.010                 # [s]
-MULT_ACCURACY = 1e-9                  # max |mu - mu_ref|
-FD_SPEEDUP = 20.0                     # baseline time / collocation time
-
-_R = list(REDUCED)
-
-
-def multipliers(phi: np.ndarray) -> np.ndarray:
-    """Eigenvalues of the reduced 4 x 4 block."""
-    return np.linalg.eigvals(np.asarray(phi)[np.ix_(_R, _R)])
+FD_RTOL, FD_ATOL, FD_STEP = 1e-10, 1e-12, 1e-6
+FLOQUET_TARGET = 0.050
+COLLOC_TARGET = 0.010
+MULT_ACCURACY = 1e-9
 
 
 def match_error(ref: np.ndarray, mu: np.ndarray) -> float:
-    """Max |mu - mu_ref| with mu matched greedily nearest to each reference multiplier."""
+    """max |mu - mu_ref| with mu matched greedily nearest to each reference multiplier."""
     rest = list(mu)
     err = 0.0
     for v in ref:
@@ -74,100 +68,146 @@ def match_error(ref: np.ndarray, mu: np.ndarray) -> float:
     return float(err)
 
 
-def collocation_route(model, r) -> np.ndarray:
-    A = jacobian_at_nodes(model, r)
-    m = r.mesh
-    return monodromy_collocation(A, m["intervals"], m["degree"], m["scheme"], r.period_s)
+def jacobian_function(system) -> ca.Function:
+    """df/dx of the periodic system (the Function ``floquet`` builds on each call)."""
+    t, x, p = ca.MX.sym("t"), ca.MX.sym("x", system.nx), ca.MX.sym("p", len(system.description.params))
+    xdot, _ = system.evaluate(t, x, p)
+    return ca.Function("flow_jac_x", [t, x, p], [ca.jacobian(xdot, x)], ["t", "x", "p"], ["A"])
 
 
 def flight_ode(model) -> ca.Function:
-    t_, x_, p_ = ca.SX.sym("t"), ca.SX.sym("x", 6), ca.SX.sym("p", len(model.param_names) + 1)
-    return ca.Function("flight_ode", [t_, x_, p_], [model.rhs(t_, x_, p_[-1], p_[:-1])])
+    """``f(t, x, [p, tail_pitch])`` in SX from ``model.rhs`` (independent of the collocation system)."""
+    npar = len(model.param_names)
+    t, x, th = ca.SX.sym("t"), ca.SX.sym("x", model.nx), ca.SX.sym("th", npar + 1)
+    return ca.Function("flight_ode", [t, x, th], [model.rhs(t, x, th[npar:], th[:npar])])
 
 
-def sensitivity_route(model, r, tol: float = SENS_TOL) -> np.ndarray:
-    ode = flight_ode(model)
-    phi, _ = monodromy_sensitivity(ode, r.x0, np.concatenate([r.p, [r.tail_pitch]]), 0.0, r.period_s,
-                                   rtol=tol, atol=tol)
-    return phi
-
-
-def fd_baseline(model, r) -> np.ndarray:
-    f, delta, p, T = model.rhs, r.tail_pitch, r.p, r.period_s
-    fun = lambda t, x: np.array(f(t, x, delta, p)).ravel()  # noqa: E731  (the user-level wrapper)
-    x0 = np.asarray(r.x0, float)
-    phi = np.zeros((6, 6))
-    for i in range(6):
-        h = FD_STEP * max(1.0, abs(x0[i]))
-        e = np.zeros(6)
-        e[i] = h
-        xp = solve_ivp(fun, (0.0, T), x0 + e, method="DOP853", rtol=FD_RTOL, atol=FD_ATOL).y[:, -1]
-        xm = solve_ivp(fun, (0.0, T), x0 - e, method="DOP853", rtol=FD_RTOL, atol=FD_ATOL).y[:, -1]
-        phi[:, i] = (xp - xm) / (2 * h)
-    return phi
-
-
-def main(argv: list[str] | None = None) -> None:
+def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=REPEATS, help="timing rounds")
+    ap.add_argument("--repeats", type=int, default=15, help="timing rounds (the baseline: a third of them)")
     args = ap.parse_args(argv)
     repeats = max(1, args.repeats)
     t_script = time.perf_counter()
+    mach = header("bench_floquet")
+    scenario = load_scenario()
+    model = oo.build_model(scenario.vehicle())
+    tr, t_trim = timed(lambda: paper_trim(model, scenario, search_others=False))
+    d = model.description
+    per = d.indices("states", d.periodic_states)
+    mesh, T = tr.mesh, tr.period_s
+    system = model.periodic_system()
+    idx = mesh.collocation_index()
+    print(f"paper trim ({t_trim:.2f} s): {mesh.intervals} x {mesh.degree} {mesh.scheme}, T = {T:g} s, tail pitch "
+          f"{np.degrees(tr.tail_pitch):.4f} deg, periodicity residual {tr.periodicity_residual:.1e}")
 
-    model = build_model()
-    tic = time.perf_counter()
-    prob = TrimProblem(model, intervals=MESH[0], degree=MESH[1])
-    r = prob.solve([0.0])
-    t_trim = time.perf_counter() - tic
-    print(f"trim {MESH[0]} x {MESH[1]} ({r.mesh['scheme']}): built and solved in {t_trim:.2f} s, "
-          f"T = {r.period_s:g} s, tail pitch {r.tail_pitch:.10f} rad, success {r.success}")
+    def mults(phi):
+        return np.linalg.eigvals(np.asarray(phi)[np.ix_(per, per)])
 
-    # --- reference ---------------------------------------------------------------------------------
-    tic = time.perf_counter()
-    fine = TrimProblem(model, intervals=REF_MESH[0], degree=REF_MESH[1])
-    rf = fine.solve([0.0], p=r.p, tail_pitch=r.tail_pitch, altitude=-r.x0[1], guess=r, check=False)
-    mu_ref = multipliers(collocation_route(model, rf))
-    t_ref = time.perf_counter() - tic
-    mu_x13 = multipliers(sensitivity_route(model, r, XCHECK_TOL))
-    print(f"reference: collocation route on the {REF_MESH[0]} x {REF_MESH[1]} trim (warm-started, {t_ref:.2f} s), "
-          f"|delta_fine - delta| = {abs(rf.tail_pitch - r.tail_pitch):.2e} rad")
-    print("  multipliers: " + ", ".join(f"{complex(m):.10f}" for m in sorted(mu_ref, key=abs)))
-    print(f"  cross-check CVODES rtol=atol={XCHECK_TOL:g} on the {MESH[0]} x {MESH[1]} orbit: "
-          f"|mu - mu_ref| = {match_error(mu_ref, mu_x13):.2e}\n")
+    # --- reference ------------------------------------------------------------------------------------
+    ode = flight_ode(model)
+    theta = np.concatenate([tr.p, [tr.tail_pitch]])
+    phi_ref, _ = monodromy_sensitivity(ode, tr.x0, theta, 0.0, T, rtol=REF_TOL, atol=REF_TOL)
+    mu_ref = mults(phi_ref)
+    phi_12, _ = monodromy_sensitivity(ode, tr.x0, theta, 0.0, T, rtol=SENS_TOL, atol=SENS_TOL)
+    floor = match_error(mu_ref, mults(phi_12))
+    fine = oo.TrimProblem(model, mesh=Mesh(mesh.intervals * 2, mesh.degree, mesh.scheme)).solve(
+        [0.0], p=tr.p, altitude=float(model.altitude_of(tr.x0)), guess=tr)
+    jac = jacobian_function(system)
+    A_f = jacobian_at_nodes(system, fine.t, fine.X, fine.orbit.p, fine.mesh.collocation_index(), jac)
+    mu_fine = mults(monodromy_collocation(A_f, fine.mesh.intervals, fine.mesh.degree, fine.mesh.scheme, fine.period_s))
+    print(f"reference: CVODES sensitivities rtol=atol={REF_TOL:g} from the trim's x0; multipliers "
+          + ", ".join(f"{complex(m):.10f}" for m in sorted(mu_ref, key=abs)))
+    print(f"  its floor |mu(1e-12) - mu(1e-13)| = {floor:.1e}; refined trim {fine.mesh.intervals} x "
+          f"{fine.mesh.degree}: |mu - mu_ref| = {match_error(mu_ref, mu_fine):.1e}")
 
-    # --- timing (interleaved) ------------------------------------------------------------------------
-    methods = {"collocation": lambda: collocation_route(model, r),
-               "sensitivity": lambda: sensitivity_route(model, r),
-               "fd_dop853": lambda: fd_baseline(model, r)}
+    # --- the timed calls -------------------------------------------------------------------------------
+    def colloc():
+        A = jacobian_at_nodes(system, tr.t, tr.X, tr.orbit.p, idx, jac)
+        return monodromy_collocation(A, mesh.intervals, mesh.degree, mesh.scheme, T)
+
+    A0 = jacobian_at_nodes(system, tr.t, tr.X, tr.orbit.p, idx, jac)
+
+    def condense_only():
+        return monodromy_collocation(A0, mesh.intervals, mesh.degree, mesh.scheme, T)
+
+    def colloc_new_jac():
+        A = jacobian_at_nodes(system, tr.t, tr.X, tr.orbit.p, idx)
+        return monodromy_collocation(A, mesh.intervals, mesh.degree, mesh.scheme, T)
+
+    jmap = model.compiled_jacobian().function.map(idx.size)  # flow_jac_xu(t, x, u, p) -> xdot, A, B per point
+    u_trim = np.atleast_1d(tr.u).astype(float)
+
+    def colloc_compiled_jac():
+        A = np.asarray(jmap(tr.t[idx][None, :], tr.X[:, idx], u_trim, tr.p)[1], float)
+        A = A.reshape(model.nx, idx.size, model.nx).transpose(1, 0, 2)
+        return monodromy_collocation(A, mesh.intervals, mesh.degree, mesh.scheme, T)
+
+    def sensitivity():
+        return monodromy_sensitivity(flight_ode(model), tr.x0, theta, 0.0, T, rtol=SENS_TOL, atol=SENS_TOL)[0]
+
+    def fd_baseline():
+        f, delta, p = model.rhs, tr.tail_pitch, tr.p
+        fun = lambda t, x: np.array(f(t, x, delta, p)).ravel()  # noqa: E731  (the user-level wrapper)
+        x0 = np.asarray(tr.x0, float)
+        phi = np.zeros((model.nx, model.nx))
+        for i in range(model.nx):
+            h = FD_STEP * max(1.0, abs(x0[i]))
+            e = np.zeros(model.nx)
+            e[i] = h
+            xp = solve_ivp(fun, (0.0, T), x0 + e, method="DOP853", rtol=FD_RTOL, atol=FD_ATOL).y[:, -1]
+            xm = solve_ivp(fun, (0.0, T), x0 - e, method="DOP853", rtol=FD_RTOL, atol=FD_ATOL).y[:, -1]
+            phi[:, i] = (xp - xm) / (2 * h)
+        return phi
+
+    fq_first, t_fq_first = timed(lambda: oo.floquet(model, tr))
+    methods = {"floquet": lambda: oo.floquet(model, tr), "collocation": colloc, "condensation only": condense_only,
+               "collocation (Jacobian Function built in the call)": colloc_new_jac,
+               "collocation (A from model.compiled_jacobian)": colloc_compiled_jac, "sensitivity": sensitivity,
+               "fd_dop853 (baseline)": fd_baseline}
     for fn in methods.values():  # warm-up
         fn()
     times = {k: [] for k in methods}
-    phis = {}
-    for _ in range(repeats):
+    out = {}
+    n_base = max(1, repeats // 3)
+    for rnd in range(repeats):
         for k, fn in methods.items():
-            tic = time.perf_counter()
-            phis[k] = fn()
-            times[k].append(time.perf_counter() - tic)
-
-    errs = {k: match_error(mu_ref, multipliers(phi)) for k, phi in phis.items()}
-    errs_x13 = {k: match_error(mu_x13, multipliers(phi)) for k, phi in phis.items()}
-    med = {k: statistics.median(v) for k, v in times.items()}
-    print(f"timing: median of {repeats} interleaved rounds [best]")
-    print(f"  {'method':<12} {'time [s]':>20} {'|mu - mu_ref|':>14} {'vs CVODES 1e-13':>16}")
+            if k.startswith("fd_") and rnd >= n_base:
+                continue
+            out[k], dt = timed(fn)
+            times[k].append(dt)
+    st = {k: stats(v) for k, v in times.items()}
+    med = {k: v["median_s"] for k, v in st.items()}
+    phis = {k: (v.monodromy if k == "floquet" else v) for k, v in out.items()}
+    errs = {k: match_error(mu_ref, mults(phi)) for k, phi in phis.items()}
+    fd = med["fd_dop853 (baseline)"]
+    print(f"\ntiming: median of the interleaved rounds (best, runs); first oo.floquet call {t_fq_first * 1e3:.1f} ms")
+    print(f"  {'method':<50} {'median ms':>10} {'best ms':>8} {'runs':>4} {'|mu - mu_ref|':>13} {'baseline/this':>13}")
     for k in methods:
-        print(f"  {k:<12} {med[k]:>10.4f} [{min(times[k]):.4f}] {errs[k]:>14.2e} {errs_x13[k]:>16.2e}")
-    ratio_c = med["fd_dop853"] / med["collocation"]
-    ratio_s = med["fd_dop853"] / med["sensitivity"]
-    print(f"  ratio baseline / collocation = {ratio_c:.1f}x, baseline / sensitivity = {ratio_s:.1f}x\n")
-
-    ok1 = med["collocation"] < COLLOC_TARGET and errs["collocation"] < MULT_ACCURACY
-    ok2 = ratio_c >= FD_SPEEDUP
-    print(f"target: collocation route under {COLLOC_TARGET * 1e3:g} ms with multiplier error below "
-          f"{MULT_ACCURACY:g}: {'MET' if ok1 else 'NOT MET'} ({med['collocation'] * 1e3:.2f} ms, "
-          f"{errs['collocation']:.2e})")
-    print(f"target: >= {FD_SPEEDUP:g}x faster than FD DOP853: {'MET' if ok2 else 'NOT MET'} ({ratio_c:.1f}x)")
-    print(f"\ntotal script time {time.perf_counter() - t_script:.1f} s")
+        print(f"  {k:<50} {1e3 * med[k]:10.2f} {1e3 * st[k]['best_s']:8.2f} {st[k]['runs']:4d} {errs[k]:13.2e} "
+              f"{fd / med[k]:12.1f}x")
+    fq = out["floquet"]
+    print(f"  floquet internal timings: " + ", ".join(f"{k} {1e3 * v:.1f} ms" for k, v in fq.timings.items())
+          + f"; modes: " + ", ".join(f"{m.label} {m.period_s:.3f} s |mu| {abs(m.multiplier):.4f}" for m in fq.modes))
+    print("targets:")
+    targets = [
+        target_line("oo.floquet(model, trim) (default, fast path)", 1e3 * med["floquet"], 1e3 * FLOQUET_TARGET, " ms"),
+        target_line("collocation monodromy (Jacobian at nodes + condensation)", 1e3 * med["collocation"],
+                    1e3 * COLLOC_TARGET, " ms"),
+        target_line("collocation multiplier error vs CVODES 1e-13", errs["collocation"], MULT_ACCURACY, "",
+                    fmt=".2e"),
+        target_line("oo.floquet multiplier error vs CVODES 1e-13", errs["floquet"], MULT_ACCURACY, "", fmt=".2e"),
+    ]
+    total = time.perf_counter() - t_script
+    print(f"total script time {total:.1f} s")
+    write_results("bench_floquet", {
+        "benchmark": "bench_floquet", "machine": mach, "mesh": str(mesh), "period_s": T,
+        "reference": {"method": f"CVODES sensitivities rtol=atol={REF_TOL:g}", "multipliers": mu_ref,
+                      "floor_vs_1e-12": floor, "refined_trim_error": match_error(mu_ref, mu_fine)},
+        "first_floquet_call_s": t_fq_first, "times": st, "multiplier_errors": errs,
+        "ratios_baseline_over": {k: fd / med[k] for k in methods}, "floquet_timings_s": dict(fq.timings),
+        "targets": targets, "total_time_s": total})
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

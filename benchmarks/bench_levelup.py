@@ -1,70 +1,94 @@
 """Time the altitude-change planner and check its targets on this machine.
 
-Start: the paper trim (the scenario ``problems/paper.toml``: tail pitch 9.6 deg, level at 8 m/s, 10.5 m).
-Planner: :class:`ornithopter_ocp.planner.Planner` with its default settings (8 intervals of degree 4 per
-wingbeat on the adapted mesh, piecewise-linear tail pitch per beat, exact Hessian, IPOPT + MUMPS), one
-NLP built per horizon and solved from the linearised (LQ) guess. Every plan is re-flown by CVODES.
+Start: the paper trim of the shipped scenario (``ornithopter_ocp.study.stages_trim.paper_trim``: tail pitch
+free, level at 8 m/s, 10.5 m). Planner: ``ornithopter_ocp.planner.Planner(model, trim, beats,
+PlannerSettings(), progress=None).solve(target)`` with its default settings (adapted per-beat mesh,
+piecewise-linear tail pitch per beat, exact Hessian, IPOPT + MUMPS), one NLP built per horizon and solved
+from the linearised (LQ) guess; every plan is re-flown by CVODES (rtol 1e-10) inside ``solve``.
 
-Printed, with MET / NOT MET:
+Printed, with MET / MISSED:
 
 * the 20 s / 160-wingbeat climb to 14.7 m: solve time (IPOPT wall, excluding the NLP build, the LQ guess
-  and the re-flight, which are printed beside) under 10 s and under 40 iterations;
-* convergence for horizons 10, 20, 30, 40 s and targets 8 m (descent), 12, 14.7, 17 m;
-* cost linear in wingbeats: the 40 s solve of the 14.7 m target within 2.5 x the 20 s solve;
-* the tail-pitch total variation in the final second under 3 deg and the re-flight within 1 cm of the
-  target, for every converged plan;
-* the baseline in the same run: the Gauss-Newton Hessian (the previous formulation's choice) on the
-  20 s problem, its iterations and time, as a ratio.
+  and the re-flight, which are printed beside) under 10 s and under 40 IPOPT iterations;
+* the grid: horizons 10, 20, 30, 40 s x targets 8 m (descent), 12, 14.7, 17 m, converged or not, with the
+  planner's advice (``PlanError.advice``) for the ones that fail -- a target may be physically out of reach
+  in a horizon: the tail range limits the steady climb rate, and the advice says by how much;
+* cost linear in wingbeats: the 40 s solve of the 14.7 m target within 2.5 x the 20 s solve (also the
+  per-iteration ratio, which removes the difference in iteration counts);
+* the tail-pitch total variation in the final second under 3 deg and the CVODES re-flight within 1 cm of
+  the target: for the 20 s / 14.7 m plan and the worst over every converged plan;
+* the baseline in the same run: the Gauss-Newton Hessian (the objective's only, the earlier formulation's
+  choice) on the 20 s / 14.7 m problem, its iterations and time, as a ratio (``--no-baseline`` skips it).
 
-Run: ``python benchmarks/bench_levelup.py [--horizons 10 20 30 40] [--targets 8 12 14.7 17] [--no-baseline]``
-(about 5 minutes).
+Run: ``python benchmarks/bench_levelup.py [--quick] [--horizons 10 20 30 40] [--targets 8 12 14.7 17]
+[--no-baseline]``; the full grid takes several minutes, ``--quick`` runs horizons 20 and 40 s to 14.7 m
+and 8 m only. Writes ``benchmarks/results/bench_levelup.json`` (``bench_levelup_quick.json`` with
+``--quick``).
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import statistics
 import sys
 import time
 
 import casadi as ca
 
-from ornithopter_ocp import build_model, trim
+import ornithopter_ocp as oo
 from ornithopter_ocp.planner import PlanError, Planner, PlannerSettings
 from ornithopter_ocp.solver import IPOPT_DEFAULTS
 from ornithopter_ocp.study.scenario import load_scenario
+from ornithopter_ocp.study.stages_trim import paper_trim
+
+from _common import header, target_line, timed, write_results
 
 SOLVE_TARGET_S = 10.0
 ITER_TARGET = 40
 LINEAR_RATIO = 2.5
 TV_TARGET_DEG = 3.0
 ALT_TARGET_M = 0.01
+MAIN = (20.0, 14.7)
+LONG = (40.0, 14.7)
 
 
-def paper_trim(model, scen):
-    """The scenario's paper trim (free tail pitch, level flight)."""
-    t = scen.trim
-    return trim(model, tail_pitch=t.tail_pitch, altitude=t.altitude_m, guess_speed=t.airspeed_mps,
-                guess_alpha=t.alpha, search_others=False)
-
-
-def run(model, tr, horizon: float, target: float, settings=PlannerSettings(), ipopt=None):
-    """One plan: (result or None, status, build s, guess+solve wall s)."""
+def run(model, tr, horizon: float, target: float, settings=PlannerSettings(), ipopt=None) -> dict:
+    """One plan: the result (or the failed one), status, advice and the times."""
     beats = int(round(horizon / tr.period_s))
+    planner, build = timed(lambda: Planner(model, tr, beats, settings, progress=None, ipopt_options=ipopt))
     t0 = time.perf_counter()
-    planner = Planner(model, tr, beats, settings, progress=None, ipopt_options=ipopt)
-    build = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    advice = ""
     try:
         r = planner.solve(target)
-        status = "converged"
+        status = "converged, verified"
     except PlanError as exc:
-        r, status = exc.result, f"NOT converged ({exc.status})"
-    return r, status, build, time.perf_counter() - t0, planner
+        r, advice = exc.result, exc.advice
+        status = f"NOT converged ({exc.status})" if not exc.result.record.converged else \
+            f"converged, NOT verified ({exc.result.record.describe()})"
+    wall = time.perf_counter() - t0
+    return {"result": r, "status": status, "advice": advice, "build_s": build, "wall_s": wall, "beats": beats,
+            "horizon_s": horizon, "target_m": target, "planner": planner,
+            "solve_times_s": [r.record.solve_time_s] if r is not None else []}
 
 
-def gauss_newton_baseline(model, tr, horizon: float, target: float):
-    """The same problem with the Gauss-Newton Hessian (the objective's only)."""
+def resolve(row: dict, repeats: int) -> None:
+    """Solve a converged row's problem again from the LQ guess (``warm=False``), ``repeats`` more times."""
+    r = row["result"]
+    if r is None or not r.success:
+        return
+    for _ in range(repeats):
+        again = row["planner"].solve(row["target_m"], warm=False)
+        row["solve_times_s"].append(again.record.solve_time_s)
+
+
+def solve_median(row: dict) -> float:
+    """Median IPOPT solve time of a row over its solves [s]."""
+    return float(statistics.median(row["solve_times_s"]))
+
+
+def gauss_newton_baseline(model, tr, horizon: float, target: float) -> dict:
+    """The same NLP with the Gauss-Newton Hessian (the objective's only)."""
     beats = int(round(horizon / tr.period_s))
     planner = Planner(model, tr, beats, PlannerSettings(), progress=None, ipopt_options={"max_iter": 300})
     nlp = planner.nlp
@@ -72,67 +96,129 @@ def gauss_newton_baseline(model, tr, horizon: float, target: float):
     H = ca.Function("hess_gn", [nlp.z, nlp.par, lam_f, lam_g], [ca.triu(lam_f * ca.hessian(nlp.f_scaled, nlp.z)[0])],
                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
     ipopt = dict(IPOPT_DEFAULTS, mumps_pivot_order=7, tol=1e-6, constr_viol_tol=1e-8, acceptable_tol=1e-4,
-                 max_iter=300)
+                 max_iter=300, mu_strategy="monotone", mu_init=1e-5)
     planner.solver = ca.nlpsol("planner_gn", "ipopt", {"x": nlp.z, "p": nlp.par, "f": nlp.f_scaled,
                                                        "g": planner.g_fun(nlp.z, nlp.par)},
                                {"ipopt": ipopt, "print_time": False, "error_on_fail": False, "hess_lag": H})
     try:
-        r = planner.solve(target)
-        return r, "converged"
+        r, status = planner.solve(target), "converged, verified"
     except PlanError as exc:
-        return exc.result, f"NOT converged ({exc.status})"
+        r, status = exc.result, f"NOT converged ({exc.status})"
+    return {"result": r, "status": status}
+
+
+def row_json(row: dict) -> dict:
+    r = row["result"]
+    v = dict(r.verification) if r is not None else {}
+    return {"horizon_s": row["horizon_s"], "target_m": row["target_m"], "beats": row["beats"],
+            "status": row["status"], "success": bool(r is not None and r.success), "advice": row["advice"],
+            "build_s": row["build_s"], "guess_solve_verify_wall_s": row["wall_s"],
+            "ipopt_solve_s": r.record.solve_time_s if r is not None else None,
+            "ipopt_solve_times_s": row["solve_times_s"],
+            "iterations": r.record.iterations if r is not None else None, "verification": v}
 
 
 def main(argv=None) -> int:
-    """Run the benchmark; print the table and the targets."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--horizons", type=float, nargs="+", default=[10.0, 20.0, 30.0, 40.0])
-    ap.add_argument("--targets", type=float, nargs="+", default=[8.0, 12.0, 14.7, 17.0])
+    ap.add_argument("--quick", action="store_true", help="horizons 20 and 40 s, targets 14.7 and 8 m")
+    ap.add_argument("--horizons", type=float, nargs="+", default=None)
+    ap.add_argument("--targets", type=float, nargs="+", default=None)
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--repeats", type=int, default=2,
+                    help="solves of the 20 s and 40 s / 14.7 m problems (from the LQ guess; median reported)")
     args = ap.parse_args(argv)
+    horizons = args.horizons or ([20.0, 40.0] if args.quick else [10.0, 20.0, 30.0, 40.0])
+    targets = args.targets or ([14.7, 8.0] if args.quick else [8.0, 12.0, 14.7, 17.0])
+    t_script = time.perf_counter()
+    mach = header("bench_levelup" + (" --quick" if args.quick else ""))
     scen = load_scenario()
-    model = build_model(scen.vehicle())
-    tr = paper_trim(model, scen)
+    model = oo.build_model(scen.vehicle())
+    tr = paper_trim(model, scen, search_others=False)
+    h0 = float(model.altitude_of(tr.x0))
     print(f"paper trim: tail pitch {math.degrees(tr.tail_pitch):.3f} deg, {tr.means['airspeed']:.3f} m/s, "
-          f"period {tr.period_s:g} s; planner {PlannerSettings()}")
+          f"altitude {h0:g} m, period {tr.period_s:g} s; planner {PlannerSettings()}")
     print(f"{'horizon s':>9} {'target m':>8} {'beats':>5} {'build s':>7} {'solve s':>7} {'iter':>4} {'wall s':>6} "
           f"{'alt err mm':>10} {'TV deg':>6} {'orbit':>8}  status")
-    rows = {}
-    for H in args.horizons:
-        for tgt in args.targets:
-            r, status, build, wall, _ = run(model, tr, H, tgt)
+    rows: dict[tuple, dict] = {}
+    for H in horizons:
+        for tgt in targets:
+            row = run(model, tr, H, tgt)
+            if (H, tgt) not in (MAIN, LONG):
+                row.pop("planner")  # only the 20 s and 40 s / 14.7 m problems are solved again
+            rows[(H, tgt)] = row
+            r = row["result"]
             v = r.verification if r is not None else {}
-            rows[(H, tgt)] = (r, status)
-            print(f"{H:9.1f} {tgt:8.2f} {int(round(H / tr.period_s)):5d} {build:7.2f} {r.record.solve_time_s:7.2f} "
-                  f"{r.record.iterations:4d} {wall:6.2f} {1e3 * v.get('final_altitude_error_m', float('nan')):10.2f} "
+            print(f"{H:9.1f} {tgt:8.2f} {row['beats']:5d} {row['build_s']:7.2f} {r.record.solve_time_s:7.2f} "
+                  f"{r.record.iterations:4d} {row['wall_s']:6.2f} "
+                  f"{1e3 * v.get('final_altitude_error_m', float('nan')):10.2f} "
                   f"{v.get('tail_pitch_total_variation_final_second_deg', float('nan')):6.2f} "
-                  f"{v.get('terminal_periodicity_residual', float('nan')):8.1e}  {status}", flush=True)
-    ok = all(r is not None and r.success for r, _ in rows.values())
-    print(f"target: converges for every horizon and target: {'MET' if ok else 'NOT MET'}")
-    main_key = (20.0, 14.7)
-    if main_key in rows:
-        r = rows[main_key][0]
-        met = r.success and r.record.solve_time_s < SOLVE_TARGET_S and r.record.iterations < ITER_TARGET
-        print(f"target: 20 s / 160 wingbeats to 14.7 m in under {SOLVE_TARGET_S:g} s and {ITER_TARGET} iterations: "
-              f"{'MET' if met else 'NOT MET'} ({r.record.solve_time_s:.2f} s, {r.record.iterations} iterations)")
-        if (40.0, 14.7) in rows:
-            r40 = rows[(40.0, 14.7)][0]
-            ratio = r40.record.solve_time_s / r.record.solve_time_s
-            print(f"target: 40 s solve at most {LINEAR_RATIO:g} x the 20 s solve: "
-                  f"{'MET' if ratio <= LINEAR_RATIO else 'NOT MET'} (ratio {ratio:.2f}; "
-                  f"{r40.record.solve_time_s:.2f} s against {r.record.solve_time_s:.2f} s)")
+                  f"{v.get('terminal_periodicity_residual', float('nan')):8.1e}  {row['status']}", flush=True)
+            if row["advice"]:
+                print(f"{'':>10}advice: {row['advice']}", flush=True)
+    for key in (MAIN, LONG):
+        if key in rows:
+            resolve(rows[key], max(0, args.repeats - 1))
+            ts = rows[key]["solve_times_s"]
+            print(f"{key[0]:g} s / {key[1]:g} m: IPOPT solve times " + ", ".join(f"{t:.2f}" for t in ts)
+                  + f" s (median {statistics.median(ts):.2f} s)", flush=True)
+    n_ok = sum(1 for row in rows.values() if row["result"] is not None and row["result"].success)
+    print(f"\ngrid: {n_ok} of {len(rows)} plans converged and verified")
+    results_targets = []
+    print("targets:")
+    nan = float("nan")
+    main_row = rows.get(MAIN)
+    baseline = None
+    if main_row is not None:
+        r = main_row["result"]
+        ok = r.success
+        t20 = solve_median(main_row) if ok else nan
+        results_targets.append(target_line("20 s / 160 beats to 14.7 m: IPOPT solve time (median)"
+                                           + ("" if ok else " (FAILED)"), t20, SOLVE_TARGET_S, " s"))
+        results_targets.append(target_line("20 s / 160 beats to 14.7 m: IPOPT iterations",
+                                           float(r.record.iterations) if ok else nan, ITER_TARGET, "", fmt=".0f"))
+        v = r.verification
+        results_targets.append(target_line("20 s / 14.7 m: tail-pitch total variation, final second",
+                                           v.get("tail_pitch_total_variation_final_second_deg", nan), TV_TARGET_DEG,
+                                           " deg"))
+        results_targets.append(target_line("20 s / 14.7 m: |CVODES re-flight final altitude - target|",
+                                           100 * abs(v.get("final_altitude_error_m", nan)), 100 * ALT_TARGET_M,
+                                           " cm"))
+        long_row = rows.get(LONG)
+        if long_row is not None:
+            r40 = long_row["result"]
+            t40 = solve_median(long_row) if r40.success else nan
+            ratio = t40 / t20
+            per_it = (t40 / max(r40.record.iterations, 1)) / (t20 / max(r.record.iterations, 1))
+            results_targets.append(target_line("cost linearity: 40 s solve / 20 s solve (14.7 m)", ratio,
+                                               LINEAR_RATIO, "x", rel="<="))
+            print(f"    (medians: 40 s {t40:.2f} s, {r40.record.iterations} it; 20 s {t20:.2f} s, "
+                  f"{r.record.iterations} it; per-iteration ratio {per_it:.2f}x for 2x the wingbeats)")
         if not args.no_baseline:
-            gn, st = gauss_newton_baseline(model, tr, 20.0, 14.7)
-            print(f"baseline (Gauss-Newton Hessian, same NLP): {gn.record.iterations} iterations, "
-                  f"{gn.record.solve_time_s:.2f} s, {st}; exact Hessian is {gn.record.solve_time_s / r.record.solve_time_s:.1f} x "
-                  "faster")
-    conv = [r for r, _ in rows.values() if r is not None and r.success]
-    tv = max((r.verification["tail_pitch_total_variation_final_second_deg"] for r in conv), default=float("nan"))
-    err = max((abs(r.verification["final_altitude_error_m"]) for r in conv), default=float("nan"))
-    print(f"target: tail-pitch total variation in the final second under {TV_TARGET_DEG:g} deg: "
-          f"{'MET' if tv < TV_TARGET_DEG else 'NOT MET'} (largest {tv:.2f} deg)")
-    print(f"target: CVODES re-flight within {100 * ALT_TARGET_M:g} cm of the target: "
-          f"{'MET' if err < ALT_TARGET_M else 'NOT MET'} (largest {1e3 * err:.2f} mm)")
+            gn, t_gn = timed(lambda: gauss_newton_baseline(model, tr, *MAIN))
+            g = gn["result"]
+            ratio_gn = g.record.solve_time_s / t20
+            bound = "" if g.record.converged else "at least "  # a baseline stopped by the cap is a lower bound
+            print(f"  baseline (Gauss-Newton Hessian, same NLP, 20 s / 14.7 m): {g.record.iterations} iterations, "
+                  f"{g.record.solve_time_s:.2f} s IPOPT, "
+                  f"{'converged' if g.record.converged else 'NOT converged (' + g.record.status + ')'}; "
+                  f"exact Hessian {bound}{ratio_gn:.1f}x faster")
+            baseline = {"method": "Gauss-Newton Hessian", "status": gn["status"], "iterations": g.record.iterations,
+                        "ipopt_solve_s": g.record.solve_time_s, "wall_s": t_gn, "ratio_over_exact": ratio_gn,
+                        "ratio_is_lower_bound": not g.record.converged}
+    conv = [row["result"] for row in rows.values() if row["result"] is not None and row["result"].success]
+    tv = max((c.verification["tail_pitch_total_variation_final_second_deg"] for c in conv), default=nan)
+    err = max((abs(c.verification["final_altitude_error_m"]) for c in conv), default=nan)
+    results_targets.append(target_line(f"worst tail-pitch TV, final second ({len(conv)} converged plans)", tv,
+                                       TV_TARGET_DEG, " deg"))
+    results_targets.append(target_line(f"worst re-flight altitude error ({len(conv)} converged plans)", 100 * err,
+                                       100 * ALT_TARGET_M, " cm"))
+    total = time.perf_counter() - t_script
+    print(f"total benchmark time {total:.0f} s")
+    write_results("bench_levelup_quick" if args.quick else "bench_levelup", {
+        "benchmark": "bench_levelup", "quick": args.quick, "machine": mach, "start_altitude_m": h0,
+        "settings": repr(PlannerSettings()), "grid": [row_json(row) for row in rows.values()],
+        "converged": n_ok, "plans": len(rows), "baseline": baseline, "targets": results_targets,
+        "total_time_s": total})
     return 0
 
 

@@ -61,6 +61,8 @@ from ornithopter_ocp.codegen import compile_function
 from ornithopter_ocp.dynamics import build_model
 from ornithopter_ocp.simulate import level_flight_state, rk4_horizon_function, simulate, simulate_cvodes
 
+from _common import header, write_results
+
 #: flight case (SI, radians)
 SPEED = 8.0                                   # initial airspeed [m/s]
 ALPHA = math.radians(10.0)                    # initial angle of attack [rad]
@@ -100,6 +102,7 @@ def main(argv: list[str] | None = None) -> None:
     repeats = max(1, args.repeats)
     ivp_repeats = max(1, min(args.ivp_repeats, repeats))
     t_script = time.perf_counter()
+    mach = header("bench_simulate")
 
     tic = time.perf_counter()
     model = build_model()
@@ -292,7 +295,19 @@ def main(argv: list[str] | None = None) -> None:
           f"({t_rk4:.3f} s)")
     print(f"target RK4 >= {SPEEDUP_TARGET:g}x faster than solve_ivp at equal accuracy: "
           f"{'MET' if ok_speed else 'NOT MET'} (RK45 {r45:.1f}x, DOP853 {r853:.1f}x)")
-    print(f"\ntotal benchmark time {time.perf_counter() - t_script:.0f} s")
+    total = time.perf_counter() - t_script
+    print(f"\ntotal benchmark time {total:.0f} s")
+    write_results("bench_simulate", {
+        "benchmark": "bench_simulate", "machine": mach, "duration_s": DURATION, "accuracy_required": ACCURACY,
+        "methods": [{"method": name, "setting": setting, "rhs_evaluations": nfev, "final_error": err,
+                     "median_s": t_med, "best_s": t_best, "runs": runs}
+                    for name, setting, nfev, err, t_med, t_best, runs in rows],
+        "ratios_over_package_rk4": {"solve_ivp_RK45": r45, "solve_ivp_DOP853": r853, "package_CVODES": rcv},
+        "targets": [{"label": "RK4 20 s of flight", "target": RK4_TIME_TARGET, "relation": "<", "measured": t_rk4,
+                     "unit": "s", "met": ok_time},
+                    {"label": "RK4 speed-up over solve_ivp", "target": SPEEDUP_TARGET, "relation": ">=",
+                     "measured": min(r45, r853), "unit": "x", "met": ok_speed}],
+        "accuracy_met": ok_acc, "total_time_s": total})
     if not ok_acc:
         sys.exit(1)
 

@@ -39,8 +39,10 @@ from ornithopter_ocp.vehicle import load_vehicle
 from ornithopter_ocp.wing import cycle_mean_function
 
 try:  # run as a script from anywhere (benchmarks/ is on sys.path) ...
+    from _common import header, write_results
     from numpy_delaurier import cycle_means_broadcast, cycle_means_loop
 except ImportError:  # ... or imported as ``benchmarks.bench_sweep`` from the project root
+    from benchmarks._common import header, write_results
     from benchmarks.numpy_delaurier import cycle_means_broadcast, cycle_means_loop
 
 #: flight condition and discretisation (SI, radians)
@@ -89,6 +91,7 @@ def timed(fn: Callable[[], object], repeats: int = REPEATS) -> tuple[float, floa
 
 def main() -> None:
     """Build, time and cross-check the evaluations of the sweep; print a report."""
+    mach = header("bench_sweep")
     vehicle = load_vehicle()
     incidence = vehicle.wing.incidence        # theta_w: the NumPy code reads it from the vehicle
     grid = SweepGrid(amplitudes=tuple(AMPLITUDES), twists=tuple(TWISTS), phases=tuple(PHASES),
@@ -169,6 +172,16 @@ def main() -> None:
     print(f"\nmax abs difference NumPy vs package (all outputs): {d_max:.3e}")
     print(f"max abs difference one map call vs run_sweep:      {d_one:.3e}")
     print(f"agreement to {REL_TOL:g} relative: {'PASS' if ok else 'FAIL'}")
+    write_results("bench_sweep", {
+        "benchmark": "bench_sweep", "machine": mach, "grid_points": npoints, "strips": STRIPS, "samples": SAMPLES,
+        "threads": THREADS, "times_median_best_s": {
+            "package_run_sweep_build": [t_build, b_build], "package_run_sweep_eval": [t_pkg, b_pkg],
+            "package_one_map_call_build": [t_build1, t_build1], "package_one_map_call_eval": [t_one, b_one],
+            "numpy_loop": [t_loop, b_loop], "numpy_broadcast": [t_bc, b_bc]},
+        "ratios": {"loop_over_package": t_loop / t_pkg, "broadcast_over_package": t_bc / t_pkg,
+                   "broadcast_over_loop": t_bc / t_loop},
+        "max_abs_difference_numpy_vs_package": d_max, "max_abs_difference_one_call_vs_run_sweep": d_one,
+        "agreement": ok, "rel_tol": REL_TOL})
     if not ok:
         sys.exit(1)
 

@@ -79,7 +79,13 @@ class PeriodicSystem:
         return len(self.description.states)
 
     def period(self, p) -> float | None:
-        """The period [s] at parameters p (None when free)."""
+        """The period [s] at parameters p (None when free).
+
+        Parameters
+        ----------
+        p : array_like
+            Parameter vector.
+        """
         return self.description.period.period_of(self.description.param_names, p)
 
     @property
@@ -90,7 +96,17 @@ class PeriodicSystem:
         return PeriodicSystem(flow=self.twin, description=self.description, name=self.name, expandable=True)
 
     def evaluate(self, t, x, p):
-        """``(xdot, y)`` (y an empty vector when the system has no outputs)."""
+        """``(xdot, y)`` (y an empty vector when the system has no outputs).
+
+        Parameters
+        ----------
+        t : casadi.SX or casadi.MX
+            Time [s].
+        x : casadi.SX or casadi.MX
+            State vector (nx).
+        p : casadi.SX or casadi.MX
+            Parameter vector (the description's ``params``).
+        """
         out = self.flow(t, x, p)
         if self.flow.n_out() == 1:
             return out, None

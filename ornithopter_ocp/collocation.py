@@ -21,7 +21,15 @@ __all__ = ["collocation_points", "CollocationCoefficients", "coefficients", "Tra
 
 
 def collocation_points(degree: int, scheme: str) -> np.ndarray:
-    """The ``degree`` collocation points in (0, 1] (Radau ends at 1) of ``"legendre"`` or ``"radau"``."""
+    """The ``degree`` collocation points in (0, 1] (Radau ends at 1) of ``"legendre"`` or ``"radau"``.
+
+    Parameters
+    ----------
+    degree : int
+        Number of points.
+    scheme : {"legendre", "radau"}
+        Gauss-Legendre or Radau points.
+    """
     if scheme not in ("legendre", "radau"):
         raise ValueError(f"scheme = {scheme!r}; expected 'legendre' or 'radau'")
     if int(degree) < 1:
@@ -45,7 +53,15 @@ class CollocationCoefficients:
 
 
 def coefficients(degree: int, scheme: str) -> CollocationCoefficients:
-    """Collocation coefficients (see :class:`CollocationCoefficients`); computed once per (degree, scheme)."""
+    """Collocation coefficients (see :class:`CollocationCoefficients`); computed once per (degree, scheme).
+
+    Parameters
+    ----------
+    degree : int
+        Collocation degree d (points per interval).
+    scheme : {"legendre", "radau"}
+        Collocation points.
+    """
     return _coefficients(int(degree), str(scheme))
 
 
@@ -255,7 +271,13 @@ class Mesh:
         return np.tile(w, self.intervals) / self.intervals
 
     def refined(self, factor: int = 2) -> "Mesh":
-        """The same degree and scheme with ``factor`` times the intervals."""
+        """The same degree and scheme with ``factor`` times the intervals.
+
+        Parameters
+        ----------
+        factor : int
+            Multiple of the number of intervals (default 2).
+        """
         return Mesh(self.intervals * int(factor), self.degree, self.scheme)
 
     def to_json(self) -> dict:
@@ -264,7 +286,13 @@ class Mesh:
 
     @classmethod
     def from_json(cls, d) -> "Mesh":
-        """Inverse of :meth:`to_json` (``backend`` and other keys ignored)."""
+        """Inverse of :meth:`to_json` (``backend`` and other keys ignored).
+
+        Parameters
+        ----------
+        d : dict
+            The mapping written by :meth:`to_json`.
+        """
         return cls(int(d["intervals"]), int(d["degree"]), d.get("scheme", "legendre"))
 
 
@@ -273,6 +301,15 @@ def interpolate_nodes(mesh: Mesh, X: np.ndarray, s: np.ndarray) -> np.ndarray:
 
     Within each interval the state is the degree-d Lagrange polynomial through the interval's start
     and collocation points, so a solution moved to a finer mesh keeps its accuracy.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh of the solution.
+    X : ndarray (nx, points)
+        The solution at the mesh's nodes.
+    s : ndarray
+        Normalised times in [0, 1].
     """
     X = np.asarray(X, dtype=float)
     s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, 1.0)

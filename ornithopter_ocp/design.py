@@ -53,6 +53,8 @@ class DesignMap:
     computed, reused : int
         Chunks computed in this run / reused from verified files.
     scheduler : str
+    notes : tuple of str
+        Remarks about the run (for example chunks that were recomputed).
     """
 
     spec: DesignSpec
@@ -68,7 +70,13 @@ class DesignMap:
         return self.spec.keys
 
     def grid(self, name: str) -> np.ndarray:
-        """A quantity over the grid (shape of the axes; NaN where a design failed or has no value)."""
+        """A quantity over the grid (shape of the axes; NaN where a design failed or has no value).
+
+        Parameters
+        ----------
+        name : str
+            A key of the design records (for example ``"power_W"``).
+        """
         out = np.full(self.spec.shape, np.nan)
         for d in self.designs:
             v = d.get(name)
@@ -138,7 +146,13 @@ class DesignMap:
         return header, rows
 
     def write(self, out: str | Path) -> dict:
-        """Write ``design_map.csv`` and ``design_map.json`` into ``out`` (atomically); returns their paths."""
+        """Write ``design_map.csv`` and ``design_map.json`` into ``out`` (atomically); returns their paths.
+
+        Parameters
+        ----------
+        out : str or Path
+            The folder (created when missing).
+        """
         out = Path(out)
         header, rows = self.csv_rows()
         csv_path = write_csv(out / "design_map.csv", header, rows)
@@ -197,7 +211,17 @@ def _records_hash(designs) -> str:
 
 
 def load_chunk(path: Path, spec_key: str, chunk) -> list | None:
-    """The records of a stored chunk, or None when it is missing, damaged or of another spec."""
+    """The records of a stored chunk, or None when it is missing, damaged or of another spec.
+
+    Parameters
+    ----------
+    path : Path
+        The chunk's JSON file.
+    spec_key : str
+        The key of the spec the chunk must belong to.
+    chunk : sequence of tuple of int
+        The grid indices the chunk must hold, in order.
+    """
     try:
         d = json.loads(Path(path).read_text())
         designs = d["designs"]

@@ -71,7 +71,41 @@ class DesignVariable:
 
 @dataclass
 class DesignOptResult:
-    """The optimum and how it was reached and verified (``success`` only after the fresh verification)."""
+    """The optimum and how it was reached and verified (``success`` only after the fresh verification).
+
+    Attributes
+    ----------
+    keys : tuple of str
+        The free design keys.
+    speed_mps : float
+        The level-flight airspeed of the trims [m/s].
+    max_multiplier : float
+        The bound on every |mu|.
+    start_values, optimum_values : dict
+        Key -> value at the start and at the optimum (file units).
+    bounds : dict
+        Key -> [lower, upper] (file units).
+    power_before_W, power_after_W : float
+        Mean input power at the start and at the optimum [W].
+    multipliers_before, multipliers_after : list
+        The non-trivial |mu| at the start and at the optimum.
+    history : list of dict
+        One row per optimiser iteration (values, power, largest |mu|, ...).
+    gradient_check : dict
+        Exact against finite-difference gradients (empty when not checked).
+    verification : dict
+        The fresh trim and Floquet analysis at the optimum.
+    optimizer : dict
+        The optimiser's method, status, message and iteration counts.
+    success : bool
+        The optimiser converged and the verification passed.
+    reason : str
+        Why it succeeded or failed.
+    runtime_s : float
+        Wall time [s].
+    trim_after : TrimResult or None
+        The fresh trim at the optimum.
+    """
 
     keys: tuple
     speed_mps: float
@@ -109,7 +143,21 @@ class DesignOptResult:
 
 
 def check_inputs(free, *, objective: str, speed_mps: float, max_multiplier: float, max_iter: int) -> None:
-    """Reject bad inputs before any solve (ValueError / ConfigError naming the field and the expectation)."""
+    """Reject bad inputs before any solve (ValueError / ConfigError naming the field and the expectation).
+
+    Parameters
+    ----------
+    free : sequence of str
+        The free design keys (1 to 8).
+    objective : str
+        The objective's name.
+    speed_mps : float
+        Level-flight airspeed [m/s], in [0.1, 100].
+    max_multiplier : float
+        The bound on every |mu|, in (0, 2].
+    max_iter : int
+        Optimiser iterations, in [1, 1000].
+    """
     if objective not in OBJECTIVES:
         raise ValueError(f"--objective {objective!r}; expected one of {list(OBJECTIVES)}")
     if not (isinstance(speed_mps, (int, float)) and math.isfinite(speed_mps) and 0.1 <= speed_mps <= 100.0):
@@ -130,7 +178,17 @@ def check_inputs(free, *, objective: str, speed_mps: float, max_multiplier: floa
 
 
 def design_variables(model, vehicle, keys) -> tuple:
-    """The :class:`DesignVariable` of each key (bounds: the vehicle file's plausible range or limits)."""
+    """The :class:`DesignVariable` of each key (bounds: the vehicle file's plausible range or limits).
+
+    Parameters
+    ----------
+    model : Model
+        The design model (its parameter names).
+    vehicle : Vehicle
+        The vehicle (start values and plausible ranges).
+    keys : sequence of DesignKey
+        The free design keys.
+    """
     names = list(model.param_names)
     out = []
     for k in keys:

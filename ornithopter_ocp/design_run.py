@@ -78,7 +78,13 @@ class DesignSpec:
         return tuple(a.count for a in self.axes)
 
     def values_at(self, index) -> dict:
-        """``{key: value}`` (file units) at a grid index."""
+        """``{key: value}`` (file units) at a grid index.
+
+        Parameters
+        ----------
+        index : tuple of int
+            A grid index (one entry per axis).
+        """
         return {a.key: float(a.values[i]) for a, i in zip(self.axes, index)}
 
     def to_json(self) -> dict:
@@ -104,7 +110,16 @@ def _vehicle(spec: DesignSpec, values: dict):
 
 def design_model_for(spec: DesignSpec, values: dict | None = None):
     """The model of a design (cached in this process): shared by the whole map unless a rebuild key is
-    varied. Its compiled library comes from the compile cache (by content hash)."""
+    varied. Its compiled library comes from the compile cache (by content hash).
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The design map's definition.
+    values : dict, optional
+        The design's values by key (file units); needed only when a rebuild key is
+        varied.
+    """
     from .dynamics import build_model
 
     keys = tuple(design_key(k) for k in spec.keys)
@@ -148,6 +163,16 @@ def _empty(index, values) -> dict:
 
 def analyse_design(spec: DesignSpec, index, guess=None) -> tuple[dict, object]:
     """Trim and analyse one design.
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The design map's definition.
+    index : tuple of int
+        The design's grid index.
+    guess : TrimResult, optional
+        Warm start (a neighbouring design's trim); ignored when it belongs to
+        another model.
 
     Returns
     -------
@@ -222,5 +247,11 @@ def run_chunk(spec: DesignSpec, chunk) -> list[dict]:
 
 
 def spec_axes(axes) -> tuple:
-    """Axes as a tuple of :class:`Axis` (from Axis objects or their JSON)."""
+    """Axes as a tuple of :class:`Axis` (from Axis objects or their JSON).
+
+    Parameters
+    ----------
+    axes : sequence of Axis or dict
+        The axes, as objects or their JSON.
+    """
     return tuple(a if isinstance(a, Axis) else Axis.from_json(a) for a in axes)

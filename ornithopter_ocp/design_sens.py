@@ -79,7 +79,13 @@ class TrimSensitivity:
 
 def bvp_of(trim):
     """The :class:`~ornithopter_ocp.bvp.PeriodicBVP` a (square) trim was solved on, from its model's
-    problem cache."""
+    problem cache.
+
+    Parameters
+    ----------
+    trim : TrimResult
+        A square trim with its model attached.
+    """
     from .trim import _problem_cache
 
     cache = _problem_cache(trim.model, True)
@@ -172,7 +178,17 @@ def monodromy_derivative(A, dAs, mesh, period: float, dperiods) -> tuple[np.ndar
 
 def multiplier_derivatives(phi: np.ndarray, dphis, per) -> tuple[np.ndarray, np.ndarray]:
     """Multipliers of the block ``per`` of ``phi`` (largest |mu| first) and d|mu| along each direction
-    (``dmu = v^H dPhi w / v^H w``; simple multipliers assumed)."""
+    (``dmu = v^H dPhi w / v^H w``; simple multipliers assumed).
+
+    Parameters
+    ----------
+    phi : ndarray (nx, nx)
+        The monodromy.
+    dphis : sequence of ndarray (nx, nx)
+        Its derivatives along each direction.
+    per : sequence of int
+        Indices of the periodic states.
+    """
     P = phi[np.ix_(per, per)]
     mu, vl, vr = scipy.linalg.eig(P, left=True, right=True)
     order = np.argsort(-np.abs(mu), kind="stable")
@@ -309,7 +325,27 @@ def gradient_check(ev, x0, step: float = 1e-3) -> dict:
 
 def verify_design(model, p, *, speed, altitude, tail_pitch, alpha, bound, expected_power) -> tuple[dict, object]:
     """A fresh level trim at a design (a new :class:`TrimProblem`, cold start, CVODES-verified) and its
-    Floquet analysis; returns (the verification record, the trim)."""
+    Floquet analysis; returns (the verification record, the trim).
+
+    Parameters
+    ----------
+    model : Model
+        The design model.
+    p : array_like
+        Parameters of the design.
+    speed : float
+        Target mean airspeed [m/s].
+    altitude : float
+        [m].
+    tail_pitch : float
+        Start tail pitch [rad].
+    alpha : float
+        Start angle of attack [rad].
+    bound : float
+        The bound on every |mu|.
+    expected_power : float
+        The optimiser's mean power at the design [W] (the fresh trim must agree).
+    """
     from .floquet import floquet
     from .trim import TrimProblem
 

@@ -48,7 +48,13 @@ REFERENCE_LIFT_COEFFICIENT = 0.5
 
 
 def reference_speed(vehicle: Vehicle) -> float:
-    """Speed at which the wing carries the weight at C_L = 0.5: sqrt(2 W / (rho S C_L)) [m/s]."""
+    """Speed at which the wing carries the weight at C_L = 0.5: sqrt(2 W / (rho S C_L)) [m/s].
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Its weight, wing area and air density are used.
+    """
     return math.sqrt(2.0 * vehicle.weight / (vehicle.air.density * vehicle.wing.area * REFERENCE_LIFT_COEFFICIENT))
 
 
@@ -59,6 +65,13 @@ def describe(vehicle: Vehicle, *, wind: bool = False) -> ModelDescription:
     bounds of the tail pitch and the parameters come from the vehicle file's ``[limits]``. Characteristic
     scales make a perturbation's energy an equivalent speed: ``du, dw`` in m/s, ``U dtheta`` and
     ``l dq`` with U the reference speed and l the radius of gyration of the whole vehicle.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle (limits, reference speed and radius of gyration).
+    wind : bool
+        Add the wind velocity (``wind_x``, ``wind_z``) as two more controls.
     """
     U = reference_speed(vehicle)
     inertia = float(mass_properties_expr(vehicle, 0.0, 0.0, vehicle.body.mass_centre_x)[2])
@@ -135,6 +148,18 @@ class Model:
         cyclic states (x_E, z_E) and the period (1 / frequency).
     default_p, default_u : ndarray
         Parameters and control of the vehicle file (SI).
+    vehicle : Vehicle
+        The vehicle the model was built from.
+    schedule : FlappingSchedule
+        The flapping waveform.
+    state_names, state_units : tuple of str
+        Names and units of the states.
+    param_names, param_units : tuple of str
+        Names and units of the parameters.
+    options : dict
+        The build options (strips, backend, wind, ...).
+    cache : dict
+        Built Functions and problems of this model (not compared).
     """
 
     vehicle: Vehicle
@@ -178,6 +203,12 @@ class Model:
     def p_from(self, values: Mapping[str, float] | None = None, **kwargs: float) -> np.ndarray:
         """Parameter vector from the defaults overridden by a name -> value mapping (SI, radians).
 
+        Parameters
+        ----------
+        values : mapping of str to float, optional
+            Parameter name -> value (SI, radians); keyword arguments
+            add more.
+
         Raises
         ------
         KeyError
@@ -194,16 +225,38 @@ class Model:
         return self.description.vector("params", vals, self.default_p)
 
     def p_dict(self, p) -> dict[str, float]:
-        """Name -> value of a parameter vector."""
+        """Name -> value of a parameter vector.
+
+        Parameters
+        ----------
+        p : array_like
+            Parameter vector in the order of :attr:`param_names`.
+        """
         p = np.asarray(p, dtype=float).ravel()
         return dict(zip(self.param_names, p.tolist()))
 
     def period_of(self, p) -> float:
-        """Period [s] of a parameter vector (from the description's period: 1 / frequency)."""
+        """Period [s] of a parameter vector (from the description's period: 1 / frequency).
+
+        Parameters
+        ----------
+        p : array_like
+            Parameter vector.
+        """
         return self.description.period.period_of(self.param_names, p)
 
     def start_state(self, *, airspeed: float, alpha: float, altitude: float = 0.0) -> np.ndarray:
-        """State of level flight (flight-path angle 0) at airspeed [m/s], angle of attack [rad], altitude [m]."""
+        """State of level flight (flight-path angle 0) at airspeed [m/s], angle of attack [rad], altitude [m].
+
+        Parameters
+        ----------
+        airspeed : float
+            [m/s], > 0.
+        alpha : float
+            Angle of attack (equal to the pitch attitude in level flight) [rad].
+        altitude : float
+            [m].
+        """
         if not (math.isfinite(airspeed) and airspeed > 0):
             raise ValueError(f"airspeed = {airspeed!r}; expected a finite airspeed > 0 [m/s]")
         for name, v in (("alpha", alpha), ("altitude", altitude)):
@@ -223,11 +276,25 @@ class Model:
         return "z_E"
 
     def position_start(self, altitude: float, x_e: float = 0.0) -> dict[str, float]:
-        """Start values of the cyclic states (x_E, z_E) at an altitude [m]."""
+        """Start values of the cyclic states (x_E, z_E) at an altitude [m].
+
+        Parameters
+        ----------
+        altitude : float
+            Altitude [m] (z_E = -altitude).
+        x_e : float
+            Horizontal position [m].
+        """
         return {"x_E": float(x_e), "z_E": -float(altitude)}
 
     def altitude_of(self, x) -> np.ndarray:
-        """Altitude [m] of states (last axis or first axis of length nx)."""
+        """Altitude [m] of states (last axis or first axis of length nx).
+
+        Parameters
+        ----------
+        x : array_like
+            States (a vector of length nx, or an array with nx on the last or first axis).
+        """
         x = np.asarray(x, float)
         i = self.description.index("states", "z_E")
         return -(x[..., i] if x.shape[-1] == self.nx else x[i])
@@ -238,6 +305,11 @@ class Model:
 
         ``compiled``: call the compiled ``flow`` from MX problems (fast); otherwise inline the SX ``flow``
         into expanded SX problems (no compiler needed; slower to build and to evaluate).
+
+        Parameters
+        ----------
+        compiled : bool
+            Call the compiled ``flow`` from MX problems (fast); otherwise inline the SX ``flow``.
         """
         from .bvp import PeriodicSystem
 
@@ -265,7 +337,15 @@ class Model:
         return system
 
     def theta(self, p=None, u=None) -> np.ndarray:
-        """The periodic system's parameter vector: parameters then controls."""
+        """The periodic system's parameter vector: parameters then controls.
+
+        Parameters
+        ----------
+        p : array_like, optional
+            Parameters (the defaults when omitted).
+        u : array_like or float, optional
+            Controls (the defaults when omitted).
+        """
         p = self.default_p if p is None else np.asarray(p, float).ravel()
         u = self.default_u if u is None else np.atleast_1d(np.asarray(u, float)).ravel()
         return np.concatenate([p, u])
@@ -336,7 +416,13 @@ class Model:
 
     def compiled_flow(self, *, progress=None):
         """The ``flow`` Function and its Jacobian compiled to C (cached on disk; see
-        :mod:`ornithopter_ocp.codegen`), or the original when no compiler works."""
+        :mod:`ornithopter_ocp.codegen`), or the original when no compiler works.
+
+        Parameters
+        ----------
+        progress : optional
+            Accepted for compatibility; not used.
+        """
         from .codegen import CompiledFunction, compile_flow
 
         if "compiled_flow" not in self.cache:

@@ -50,6 +50,40 @@ class Mode:
     eigenfunction's harmonic content; ``period_s`` = 2 pi / |Im lambda| (inf for a non-oscillatory
     mode); damping ratio ``-Re lambda / |lambda|``; time to half (Re lambda < 0) or double amplitude;
     ``shape`` the eigenvector by state (normalised to unit largest scaled component).
+
+    Attributes
+    ----------
+    label : str
+        The mode's name (``"phugoid"``, ``"short period"``, ...) or empty.
+    multiplier : complex
+        Floquet multiplier mu.
+    exponent : complex
+        Floquet exponent lambda [1/s] on the resolved branch.
+    branch : int
+        The branch of the logarithm (from the eigenfunction's harmonic content).
+    period_s : float
+        2 pi / |Im lambda| [s] (inf for a non-oscillatory mode).
+    damping_ratio : float
+        -Re lambda / |lambda|.
+    time_to_half_s, time_to_double_s : float or None
+        Time to half or double amplitude [s] (None when
+        the mode does not decay / grow).
+    shape : dict
+        The eigenvector by state (normalised to unit largest scaled component).
+    branch_energy_share : float
+        Share of the eigenfunction's energy in the chosen harmonic.
+    branch_ambiguous : bool
+        The share is below the ambiguity threshold.
+    candidate_periods_s : tuple of float
+        The periods of the two most likely branches [s].
+    label_reason : str
+        Why the label was given.
+    continuation_branch : int or None
+        The branch found by the amplitude continuation (``verify``).
+    growth_per_period_simulated : float or None
+        Growth per period measured in a nonlinear flight (``verify``).
+    simulated_amplitude : tuple or None
+        The perturbation's amplitude at each period of that flight.
     """
 
     label: str
@@ -96,7 +130,13 @@ class Mode:
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> "Mode":
-        """Inverse of :meth:`to_json`."""
+        """Inverse of :meth:`to_json`.
+
+        Parameters
+        ----------
+        d : dict
+            The mapping written by :meth:`to_json`.
+        """
         inf = lambda v: math.inf if v is None else float(v)  # noqa: E731
         return cls(label=d["label"], label_reason=d.get("label_reason", ""), multiplier=complex(*d["multiplier"]),
                    exponent=complex(*d["exponent"]), branch=int(d["branch"]), period_s=inf(d["period_s"]),
@@ -133,6 +173,8 @@ class FloquetResult:
         By CVODES sensitivities (``verify``).
     extras : dict
         Analysis-specific additions (continuation, cycle-averaged model, comparison).
+    timings : dict
+        Wall time of each stage of the analysis [s].
     """
 
     orbit: Any
@@ -185,7 +227,13 @@ class FloquetResult:
         return np.asarray(self.extras.get("averaged_eigenvalues", []), complex)
 
     def mode(self, label: str) -> Mode:
-        """The mode with this label."""
+        """The mode with this label.
+
+        Parameters
+        ----------
+        label : str
+            A mode label (for example ``"phugoid"``).
+        """
         for m in self.modes:
             if m.label == label:
                 return m
@@ -225,7 +273,23 @@ def _jacobian_function(system) -> ca.Function:
 
 def jacobian_at_nodes(system, t: np.ndarray, X: np.ndarray, p, idx: np.ndarray,
                       jac: ca.Function | None = None) -> np.ndarray:
-    """``df/dx`` at the nodes ``idx`` of an orbit, shape (len(idx), nx, nx)."""
+    """``df/dx`` at the nodes ``idx`` of an orbit, shape (len(idx), nx, nx).
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+        The system.
+    t : ndarray
+        Node times [s].
+    X : ndarray (nx, nodes)
+        States at the nodes.
+    p : array_like
+        Parameters.
+    idx : ndarray of int
+        The nodes at which to evaluate.
+    jac : casadi.Function, optional
+        ``df/dx(t, x, p)`` (built from the system when omitted).
+    """
     jac = jac if jac is not None else _jacobian_function(system)
     J = np.asarray(jac.map(idx.size)(t[idx], X[:, idx], np.asarray(p, float)), float)
     nx = system.nx
@@ -269,6 +333,27 @@ def _mode(mu, T, mesh, nodes, scale, names, label="") -> Mode:
 def analyse_orbit(system, *, t, X, p, period: float, mesh, periodic_states, autonomous: bool,
                   jac: ca.Function | None = None):
     """The condensation path: monodromy, multipliers, modes and the consistency checks.
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+        The system of the orbit.
+    t : ndarray
+        Node times [s].
+    X : ndarray (nx, nodes)
+        The orbit at the nodes.
+    p : array_like
+        Parameters of the orbit.
+    period : float
+        [s].
+    mesh : Mesh
+        The orbit's collocation mesh.
+    periodic_states : sequence of str
+        The states that repeat over a period (the others are cyclic).
+    autonomous : bool
+        The orbit of an autonomous system (one trivial multiplier along the flow).
+    jac : casadi.Function, optional
+        ``df/dx`` (built from the system when omitted).
 
     Returns
     -------
@@ -326,7 +411,27 @@ def _xdot_function(system) -> ca.Function:
 
 def sensitivity_check(system, x0, p, period: float, phi: np.ndarray, mults: np.ndarray, trivial: int,
                       periodic_states) -> tuple[Check, float, np.ndarray]:
-    """The CVODES-sensitivity monodromy against the condensation: (check, multiplier agreement, Phi_CVODES)."""
+    """The CVODES-sensitivity monodromy against the condensation: (check, multiplier agreement, Phi_CVODES).
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+        The system.
+    x0 : array_like
+        Start state on the orbit.
+    p : array_like
+        Parameters.
+    period : float
+        [s].
+    phi : ndarray (nx, nx)
+        The condensation monodromy.
+    mults : ndarray
+        Its multipliers (trivial ones first).
+    trivial : int
+        Number of trivial multipliers.
+    periodic_states : sequence of str
+        The periodic states.
+    """
     phi_s, _ = monodromy_sensitivity(_xdot_function(system.differentiable), x0, p, 0.0, period)
     per = system.description.indices("states", periodic_states)
     nontrivial = mults[trivial:]
@@ -337,7 +442,19 @@ def sensitivity_check(system, x0, p, period: float, phi: np.ndarray, mults: np.n
 
 
 def mesh_change_check(mults: np.ndarray, refined_mults: np.ndarray, trivial: int, mesh) -> Check:
-    """Change of the non-trivial multipliers when the orbit is re-solved on a finer mesh."""
+    """Change of the non-trivial multipliers when the orbit is re-solved on a finer mesh.
+
+    Parameters
+    ----------
+    mults : ndarray
+        Multipliers on the orbit's mesh (trivial ones first).
+    refined_mults : ndarray
+        Multipliers on the refined mesh (same order of trivial ones).
+    trivial : int
+        Number of trivial multipliers.
+    mesh : Mesh
+        The orbit's mesh (named in the check's description).
+    """
     a = mults[trivial:]
     b = _match(a, refined_mults[trivial:])
     return Check(name="mesh_change", value=float(np.abs(a - b).max()) if a.size else 0.0, tolerance=FLOQUET_TOL,
@@ -386,7 +503,15 @@ def floquet(*args, verify: bool = False, **kwargs) -> FloquetResult:
 
 
 def generic_floquet(orbit, *, verify: bool = False) -> FloquetResult:
-    """Floquet analysis of a :class:`~ornithopter_ocp.orbit.PeriodicOrbit` (see :func:`floquet`)."""
+    """Floquet analysis of a :class:`~ornithopter_ocp.orbit.PeriodicOrbit` (see :func:`floquet`).
+
+    Parameters
+    ----------
+    orbit : PeriodicOrbit
+        A verified orbit with its system attached.
+    verify : bool
+        Also the CVODES monodromy and the refined-mesh multipliers.
+    """
     if not getattr(orbit, "success", False):
         raise ValueError("the orbit was not verified (success=False); expected a converged orbit that passed its "
                          "periodicity check")
@@ -422,5 +547,13 @@ def generic_floquet(orbit, *, verify: bool = False) -> FloquetResult:
 
 
 def with_modes(result: FloquetResult, modes, **changes) -> FloquetResult:
-    """A copy with other modes (and other fields)."""
+    """A copy with other modes (and other fields).
+
+    Parameters
+    ----------
+    result : FloquetResult
+        The result to copy.
+    modes : sequence of Mode
+        The new modes.
+    """
     return replace(result, modes=tuple(modes), **changes)

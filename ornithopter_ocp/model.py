@@ -57,7 +57,13 @@ class Variable:
             raise ValueError(f"Variable {self.name}: bounds [{self.lower}, {self.upper}]; expected lower <= upper")
 
     def with_bounds(self, lower: float, upper: float) -> "Variable":
-        """A copy with other bounds [unit]."""
+        """A copy with other bounds [unit].
+
+        Parameters
+        ----------
+        lower, upper : float
+            The new bounds [unit].
+        """
         return Variable(name=self.name, unit=self.unit, description=self.description, scale=self.scale,
                         lower=float(lower), upper=float(upper))
 
@@ -86,6 +92,17 @@ class PeriodSpec:
     * ``"parameter"``: the period is a named parameter (``parameter``), or its inverse when
       ``inverse`` is True (a frequency [Hz]);
     * ``"free"``: an autonomous system; the period is an unknown, fixed by a phase condition.
+
+    Attributes
+    ----------
+    kind : {"fixed", "parameter", "free"}
+        Where the period comes from (above).
+    value : float or None
+        The period [s] (``"fixed"``).
+    parameter : str or None
+        The parameter that gives the period (``"parameter"``).
+    inverse : bool
+        The parameter is a frequency [Hz]: the period is its inverse.
     """
 
     kind: str
@@ -103,12 +120,24 @@ class PeriodSpec:
 
     @classmethod
     def fixed(cls, period: float) -> "PeriodSpec":
-        """A known period [s]."""
+        """A known period [s].
+
+        Parameters
+        ----------
+        period : float
+            [s], > 0.
+        """
         return cls(kind="fixed", value=float(period))
 
     @classmethod
     def frequency(cls, name: str) -> "PeriodSpec":
-        """The period is 1 / the parameter ``name`` [Hz]."""
+        """The period is 1 / the parameter ``name`` [Hz].
+
+        Parameters
+        ----------
+        name : str
+            The parameter that is the frequency [Hz].
+        """
         return cls(kind="parameter", parameter=name, inverse=True)
 
     @classmethod
@@ -117,7 +146,15 @@ class PeriodSpec:
         return cls(kind="free")
 
     def period_of(self, param_names: tuple[str, ...], p) -> float | None:
-        """The period [s] at a parameter vector (None for ``"free"``)."""
+        """The period [s] at a parameter vector (None for ``"free"``).
+
+        Parameters
+        ----------
+        param_names : tuple of str
+            Names of the parameters, in the order of ``p``.
+        p : array_like
+            Parameter vector.
+        """
         if self.kind == "fixed":
             return float(self.value)
         if self.kind == "free":
@@ -197,6 +234,13 @@ class ModelDescription:
     def index(self, group: str, name: str) -> int:
         """Position of ``name`` in ``group`` (``"states"``, ``"controls"``, ``"params"``, ``"outputs"``).
 
+        Parameters
+        ----------
+        group : str
+            ``"states"``, ``"controls"``, ``"params"`` or ``"outputs"``.
+        name : str
+            A variable of that group.
+
         Raises
         ------
         KeyError
@@ -209,11 +253,25 @@ class ModelDescription:
         return names.index(name)
 
     def indices(self, group: str, names: Iterable[str]) -> list[int]:
-        """Positions of several names (see :meth:`index`)."""
+        """Positions of several names (see :meth:`index`).
+
+        Parameters
+        ----------
+        group : str
+            As in :meth:`index`.
+        names : iterable of str
+            Variables of that group.
+        """
         return [self.index(group, n) for n in names]
 
     def variable(self, name: str) -> Variable:
-        """The Variable called ``name`` among states, controls, parameters and outputs."""
+        """The Variable called ``name`` among states, controls, parameters and outputs.
+
+        Parameters
+        ----------
+        name : str
+            The variable's name.
+        """
         for group in ("states", "controls", "params", "outputs"):
             for v in getattr(self, group):
                 if v.name == name:
@@ -223,11 +281,26 @@ class ModelDescription:
                        f"{list(self.output_names)}")
 
     def scales(self, group: str) -> np.ndarray:
-        """Characteristic scales of a group, in order."""
+        """Characteristic scales of a group, in order.
+
+        Parameters
+        ----------
+        group : str
+            As in :meth:`index`.
+        """
         return np.array([v.scale for v in getattr(self, group)], dtype=float)
 
     def vector(self, group: str, values: Mapping[str, float], default) -> np.ndarray:
         """A vector of ``group`` from ``default`` with some entries replaced by name.
+
+        Parameters
+        ----------
+        group : str
+            As in :meth:`index`.
+        values : mapping of str to float
+            Name -> value of the entries to replace.
+        default : array_like
+            The vector to start from.
 
         Raises
         ------

@@ -100,7 +100,15 @@ class PeriodicOrbit:
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any], system: PeriodicSystem | None = None) -> "PeriodicOrbit":
-        """Inverse of :meth:`to_json` (give ``system`` to analyse it further)."""
+        """Inverse of :meth:`to_json` (give ``system`` to analyse it further).
+
+        Parameters
+        ----------
+        d : dict
+            The mapping written by :meth:`to_json`.
+        system : PeriodicSystem, optional
+            The system to attach.
+        """
         return cls(x0=np.asarray(d["x0"], float), period_s=float(d["period_s"]), p=np.asarray(d["p"], float),
                    t=np.asarray(d["orbit"]["t_s"], float), X=np.asarray(d["orbit"]["X"], float),
                    mesh=Mesh.from_json(d["mesh"]), autonomous=bool(d["autonomous"]),
@@ -113,6 +121,15 @@ def system_from_ode(ode: ca.Function, *, period: PeriodSpec, state_names=None, p
     """Wrap ``ode(t, x, p) -> xdot`` (or ``ode(t, x)``) as a :class:`PeriodicSystem`.
 
     States and parameters are named from ``state_names``/``param_names`` or ``x0, x1, ...``.
+
+    Parameters
+    ----------
+    ode : casadi.Function
+        ``ode(t, x, p) -> xdot`` or ``ode(t, x) -> xdot``.
+    period : PeriodSpec
+        Where the period comes from.
+    state_names, param_names : sequence of str, optional
+        Names of the states and parameters.
     """
     if not isinstance(ode, ca.Function):
         raise TypeError(f"ode is a {type(ode).__name__}; expected a casadi.Function (t, x, p) -> xdot")
@@ -299,7 +316,15 @@ def _orbit_from(res, system, autonomous: bool) -> PeriodicOrbit:
 
 
 def refine_orbit(orbit: PeriodicOrbit, factor: int = 2) -> PeriodicOrbit:
-    """The same orbit re-solved (warm) on a mesh with ``factor`` times the intervals, verified again."""
+    """The same orbit re-solved (warm) on a mesh with ``factor`` times the intervals, verified again.
+
+    Parameters
+    ----------
+    orbit : PeriodicOrbit
+        A verified orbit with its system attached.
+    factor : int
+        Multiple of the number of intervals.
+    """
     system = orbit.system
     if system is None:
         raise ValueError("the orbit has no system attached; expected the result of periodic_orbit")

@@ -63,6 +63,16 @@ class PlanResult:
         The re-flight: final altitude, its error, terminal orbit residual, tail-pitch total variation in
         the final second.
     settings : PlannerSettings
+    trim_tail_pitch : float
+        The trim's tail pitch [rad].
+    beats : int
+        Wingbeats of the horizon.
+    name : str
+        The plan's name.
+    info : dict
+        Additions (for example the free-time candidates).
+    z : ndarray or None
+        The NLP's decision vector (warm starts; not compared).
     """
 
     t_s: np.ndarray
@@ -109,7 +119,13 @@ class PlanResult:
         return TailSchedule.linear(self.t_s, self.tail_pitch)
 
     def tail_pitch_at(self, t) -> np.ndarray:
-        """Tail pitch at times t [rad]."""
+        """Tail pitch at times t [rad].
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+        """
         return np.interp(np.asarray(t, float), self.t_s, self.tail_pitch)
 
     def to_json(self) -> dict:
@@ -238,7 +254,13 @@ class Planner:
     def linear_guess(self, target_altitude: float) -> np.ndarray:
         """Initial guess from the linearisation: the knots of the equality-constrained LQ problem on the
         wingbeat map of the trim orbit (:mod:`~ornithopter_ocp.linearize`), clipped to the bounds, and the
-        states of a nonlinear RK4 flight of that schedule."""
+        states of a nonlinear RK4 flight of that schedule.
+
+        Parameters
+        ----------
+        target_altitude : float
+            [m].
+        """
         nlp, s = self.nlp, self.settings
         if self._beat_map is None:
             self._beat_map = beat_map(interval_maps(self.model, self.trim))

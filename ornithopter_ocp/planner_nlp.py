@@ -126,6 +126,19 @@ def adapted_breaks(model, trim, intervals: int, degree: int, samples: int = 960)
     uniform mesh and by 3 mm on this one; 6 x 4 by 158 mm and 30 mm. At 8 x 4 the error still varies by
     +/- 15 mm with the schedule (the stall events are barely resolved); 10 x 4 stays within 8 mm for climbs
     and descents of 10-40 s, hence the default.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    trim : TrimResult
+        The trim orbit.
+    intervals : int
+        Intervals per wingbeat.
+    degree : int
+        Collocation degree.
+    samples : int
+        Phases at which the density is evaluated.
     """
     T = trim.period_s
     ph = np.arange(samples) / samples

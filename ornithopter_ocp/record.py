@@ -47,7 +47,13 @@ class Check:
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> "Check":
-        """Inverse of :meth:`to_json`."""
+        """Inverse of :meth:`to_json`.
+
+        Parameters
+        ----------
+        d : dict
+            The mapping written by :meth:`to_json`.
+        """
         v = d.get("value")
         return cls(name=d["name"], value=float("nan") if v is None else float(v), tolerance=float(d["tolerance"]),
                    description=d.get("description", ""))
@@ -110,14 +116,28 @@ class SolveRecord:
         return tuple(c for c in self.checks if not c.passed)
 
     def check(self, name: str) -> Check | None:
-        """The check called ``name`` (None when absent)."""
+        """The check called ``name`` (None when absent).
+
+        Parameters
+        ----------
+        name : str
+            The check's name.
+        """
         for c in self.checks:
             if c.name == name:
                 return c
         return None
 
     def with_checks(self, *checks: Check, message: str | None = None) -> "SolveRecord":
-        """A copy with more checks (replacing same-named ones)."""
+        """A copy with more checks (replacing same-named ones).
+
+        Parameters
+        ----------
+        *checks : Check
+            The checks to add.
+        message : str, optional
+            A new message (the current one when omitted).
+        """
         names = {c.name for c in checks}
         kept = tuple(c for c in self.checks if c.name not in names)
         return replace(self, checks=kept + tuple(checks), message=self.message if message is None else message)
@@ -141,7 +161,13 @@ class SolveRecord:
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any]) -> "SolveRecord":
-        """Inverse of :meth:`to_json`."""
+        """Inverse of :meth:`to_json`.
+
+        Parameters
+        ----------
+        d : dict
+            The mapping written by :meth:`to_json`.
+        """
         return cls(converged=bool(d["converged"]), status=str(d["status"]), method=d.get("method", ""),
                    iterations=int(d.get("iterations", 0)), solve_time_s=float(d.get("solve_time_s", 0.0)),
                    build_time_s=float(d.get("build_time_s", 0.0)),
@@ -152,7 +178,15 @@ class SolveRecord:
 
 
 def merge_records(first: SolveRecord, *later: SolveRecord) -> SolveRecord:
-    """One record for a sequence of solves: the last one's status and checks, summed iterations and times."""
+    """One record for a sequence of solves: the last one's status and checks, summed iterations and times.
+
+    Parameters
+    ----------
+    first : SolveRecord
+        The first solve.
+    *later : SolveRecord
+        The solves after it, in order.
+    """
     allr = (first, *later)
     last = allr[-1]
     return replace(last, iterations=sum(r.iterations for r in allr), solve_time_s=sum(r.solve_time_s for r in allr),

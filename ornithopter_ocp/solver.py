@@ -38,6 +38,13 @@ _SUCCESS = {"Solve_Succeeded", "Solved_To_Acceptable_Level"}
 class SolverError(RuntimeError):
     """A solver did not produce a verified result.
 
+    Parameters
+    ----------
+    problem, status, iterations, residuals, result :
+        As the attributes below.
+    hint : str
+        What to try (the ``advice`` attribute).
+
     Attributes
     ----------
     problem : str
@@ -83,7 +90,17 @@ class VerificationError(SolverError):
 
 
 def group_residuals(g: np.ndarray, groups: dict[str, slice], lbg=None, ubg=None) -> dict[str, float]:
-    """Worst violation per equation group: name -> max violation (equalities when no bounds are given)."""
+    """Worst violation per equation group: name -> max violation (equalities when no bounds are given).
+
+    Parameters
+    ----------
+    g : ndarray
+        Constraint values.
+    groups : dict of str to slice
+        Equation groups by name.
+    lbg, ubg : ndarray, optional
+        Bounds of g (equalities g = 0 when omitted).
+    """
     g = np.asarray(g, dtype=float).ravel()
     lo = np.zeros_like(g) if lbg is None else np.broadcast_to(np.asarray(lbg, float), g.shape)
     hi = np.zeros_like(g) if ubg is None else np.broadcast_to(np.asarray(ubg, float), g.shape)

@@ -72,8 +72,10 @@ class PeriodicLqr:
         The periodic Riccati solution at ``t_s``.
     t_nodes, K_nodes, P_nodes : ndarray
         The same at every node of the trim mesh.
-    discrete_P : ndarray (N + 1, n, n), discrete_K : ndarray (N, n)
-        The sampled system's periodic Riccati solution and gains (input held over each interval).
+    discrete_P : ndarray (N + 1, n, n)
+        The sampled system's periodic Riccati solution (input held over each interval).
+    discrete_K : ndarray (N, n)
+        The sampled system's gains.
     weights : LqrWeights
     Q, R : ndarray
     period_s, tail_pitch : float
@@ -86,6 +88,10 @@ class PeriodicLqr:
     record : SolveRecord
         Newton's status and the checks ``riccati_residual``, ``riccati_reintegration``,
         ``method_agreement``, ``multiplier_agreement``.
+    integral : str or None
+        The state whose integral is fed back (its gain is ``K``'s first column).
+    trim : TrimResult or None
+        The trim the law was designed on (not compared).
     """
 
     states: tuple
@@ -132,12 +138,24 @@ class PeriodicLqr:
         return float(np.abs(self.open_loop_multipliers).max())
 
     def gain_at(self, t) -> np.ndarray:
-        """K at times t [s] (periodic, linear between the grid points), shape (len(t), n)."""
+        """K at times t [s] (periodic, linear between the grid points), shape (len(t), n).
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+        """
         s = np.mod(np.asarray(t, float).ravel(), self.period_s)
         return np.stack([np.interp(s, self.t_s, self.K[:, i]) for i in range(self.K.shape[1])], axis=1)
 
     def law(self, model=None) -> FeedbackLaw:
-        """The law as a :class:`~ornithopter_ocp.stabilize_law.FeedbackLaw` (reference: the trim orbit)."""
+        """The law as a :class:`~ornithopter_ocp.stabilize_law.FeedbackLaw` (reference: the trim orbit).
+
+        Parameters
+        ----------
+        model : Model, optional
+            The model (the trim's when omitted).
+        """
         trim = self.trim
         if trim is None:
             raise ValueError("this PeriodicLqr has no trim attached (loaded from JSON?); expected periodic_lqr's result")
@@ -174,7 +192,17 @@ class PeriodicLqr:
 
 
 def jacobians_on_mesh(model, trim, states) -> tuple[np.ndarray, np.ndarray]:
-    """``df/dx`` (rows and columns ``states``) and ``df/d tail_pitch`` at every node of the trim orbit."""
+    """``df/dx`` (rows and columns ``states``) and ``df/d tail_pitch`` at every node of the trim orbit.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    trim : TrimResult
+        The trim orbit.
+    states : sequence of str
+        The fed-back states.
+    """
     d = model.description
     rows = d.indices("states", states)
     u = np.zeros(len(d.controls))

@@ -57,7 +57,17 @@ def _reference_expr(s, trim, rows, h: float):
 
 def closed_loop_ode(model, trim, law: FeedbackLaw) -> ca.Function:
     """``closed_loop(t, x, p) -> xdot`` of the periodic states under a periodic law with the trim orbit as its
-    reference (p empty); the tail pitch is clipped to the law's limits."""
+    reference (p empty); the tail pitch is clipped to the law's limits.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    trim : TrimResult
+        The trim orbit (the reference and the parameters).
+    law : FeedbackLaw
+        A periodic law.
+    """
     if law.period is None or abs(law.period - trim.period_s) > 1e-12 * trim.period_s:
         raise ValueError(f"law period {law.period!r}; expected a periodic law with the trim's period "
                          f"{trim.period_s!r} s")
@@ -104,6 +114,10 @@ class ClosedLoopFloquet:
     checks : tuple of Check
         ``closed_loop_orbit`` (periodicity under re-integration), ``linearisation_agreement``,
         ``simulated_decay``.
+    simulated_multipliers : ndarray (complex)
+        Eigenvalues of the simulated wingbeat map.
+    floquet : FloquetResult or None
+        The Floquet analysis of the closed loop's orbit.
     """
 
     multipliers: np.ndarray
@@ -200,7 +214,19 @@ def _simulated_decay(model, trim, lqr, law, fl, per, beats, amplitude):
 
 def simulated_beat_map(model, trim, law, *, step: float = 1e-5) -> np.ndarray:
     """The map of one wingbeat of the periodic states under ``law``, by central differences of RK4 flights
-    (``step`` times each state's Bryson scale... here an absolute SI step)."""
+    (``step`` times each state's Bryson scale... here an absolute SI step).
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    trim : TrimResult
+        The trim orbit.
+    law : FeedbackLaw
+        The law.
+    step : float
+        The central-difference step [SI].
+    """
     d = model.description
     per = d.indices("states", d.periodic_states)
     M = np.zeros((len(per), len(per)))

@@ -237,6 +237,8 @@ class Flight:
         RK4 steps per wingbeat.
     info : dict
         Additions.
+    state_names : tuple of str
+        Names of the columns of ``x`` (the model's states).
     """
 
     name: str

@@ -70,7 +70,13 @@ class LqrWeights:
         object.__setattr__(self, "max_deviation", md)
 
     def Q(self, states) -> np.ndarray:
-        """The state weight ``diag(1 / max_i^2)`` of these states."""
+        """The state weight ``diag(1 / max_i^2)`` of these states.
+
+        Parameters
+        ----------
+        states : sequence of str
+            The weighted states.
+        """
         missing = [s for s in states if s not in self.max_deviation]
         if missing:
             raise ValueError(f"LqrWeights has no max_deviation for {missing}; known: {sorted(self.max_deviation)}")
@@ -81,7 +87,13 @@ class LqrWeights:
         return np.array([[1.0 / self.max_tail_pitch ** 2]])
 
     def to_json(self, states=None) -> dict:
-        """``max_deviation`` (SI), ``max_tail_pitch_rad``/``_deg``, the ``Q`` diagonal and ``R``, the rule."""
+        """``max_deviation`` (SI), ``max_tail_pitch_rad``/``_deg``, the ``Q`` diagonal and ``R``, the rule.
+
+        Parameters
+        ----------
+        states : sequence of str, optional
+            The states included (all of ``max_deviation`` when omitted).
+        """
         states = tuple(states) if states is not None else tuple(self.max_deviation)
         return {"rule": "Bryson: Q_ii = 1/max_i^2, R = 1/max_tail_pitch^2 (SI units, radians)",
                 "states": list(states), "max_deviation": {s: self.max_deviation[s] for s in states},
@@ -258,6 +270,21 @@ def _interval_solution(Ak, Bk, cf, h):
 def sampled_system(A, B, Q, R, *, mesh, period: float):
     """The sampled system of the mesh with the input held over each interval, and its stage costs.
 
+    Parameters
+    ----------
+    A : ndarray (nodes, nx, nx)
+        The system matrix at every node of the mesh.
+    B : ndarray (nodes, nx, nu)
+        The input matrix at every node.
+    Q : ndarray (nx, nx)
+        State weight.
+    R : ndarray (nu, nu)
+        Input weight.
+    mesh : Mesh
+        The collocation mesh.
+    period : float
+        [s].
+
     Returns
     -------
     Phi : ndarray (N, nx, nx)
@@ -343,7 +370,17 @@ def periodic_riccati_discrete(Phi, G, W, *, tol: float = 1e-13, max_sweeps: int 
 
 
 def condensed_monodromy(A, *, mesh, period: float) -> np.ndarray:
-    """The monodromy of ``y' = A(t) y`` over one period on ``mesh`` (A at every node), by condensation."""
+    """The monodromy of ``y' = A(t) y`` over one period on ``mesh`` (A at every node), by condensation.
+
+    Parameters
+    ----------
+    A : ndarray (nodes, nx, nx)
+        The system matrix at every node of the mesh.
+    mesh : Mesh
+        The collocation mesh.
+    period : float
+        [s].
+    """
     n, d, npts, _ = _layout(mesh)
     A = _check_stack("A", A, npts + 1)
     nx = A.shape[1]

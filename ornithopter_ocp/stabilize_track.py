@@ -43,7 +43,17 @@ class TrackingCase:
 
 
 def default_cases(mass_error: float, mass_centre_error: float, gust: Gust) -> tuple[TrackingCase, ...]:
-    """Nominal, mass +/- ``mass_error`` (fraction), mass centre +/- ``mass_centre_error`` [m], the gust."""
+    """Nominal, mass +/- ``mass_error`` (fraction), mass centre +/- ``mass_centre_error`` [m], the gust.
+
+    Parameters
+    ----------
+    mass_error : float
+        Relative mass error (fraction).
+    mass_centre_error : float
+        Mass-centre error [m].
+    gust : Gust
+        The gust case.
+    """
     pct, mm = 100 * mass_error, 1e3 * mass_centre_error
     return (TrackingCase("nominal"), TrackingCase(f"mass +{pct:g} %", 1 + mass_error),
             TrackingCase(f"mass -{pct:g} %", 1 - mass_error),
@@ -53,7 +63,15 @@ def default_cases(mass_error: float, mass_centre_error: float, gust: Gust) -> tu
 
 
 def scaled_mass(vehicle, factor: float):
-    """The vehicle with every part's mass scaled by ``factor`` (the mass centres and radii of gyration kept)."""
+    """The vehicle with every part's mass scaled by ``factor`` (the mass centres and radii of gyration kept).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        The vehicle.
+    factor : float
+        Mass scale factor.
+    """
     if not (isinstance(factor, (int, float)) and math.isfinite(factor) and factor > 0):
         raise ValueError(f"mass factor = {factor!r}; expected a finite number > 0")
     return vehicle.replace(body={"mass": vehicle.body.mass * factor}, wing={"mass": vehicle.wing.mass * factor},
@@ -179,7 +197,13 @@ class TrackingResult:
         return float(min(r)) if r else math.nan
 
     def to_json(self, *, histories: bool = False) -> dict:
-        """The table (and, with ``histories``, every flight's altitude and tail pitch every wingbeat)."""
+        """The table (and, with ``histories``, every flight's altitude and tail pitch every wingbeat).
+
+        Parameters
+        ----------
+        histories : bool
+            Include every flight's history.
+        """
         d = {"target_altitude_m": self.target_altitude, "table": self.rows(), "worst_improvement": self.worst_ratio,
              "law": {"states": list(self.law.states), "interpolation": "linear", "samples": int(self.law.t_gain.size),
                      "law": "delta = delta_plan(t) + K(t) (x - x_plan(t)), x = (" + ", ".join(self.law.states) + ")"}}

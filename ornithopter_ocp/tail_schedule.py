@@ -20,6 +20,15 @@ class TailSchedule:
     * ``"steps"``: ``values[0]`` before ``times[0]``, ``values[i]`` from ``times[i-1]`` on
       (right-continuous; ``len(values) == len(times) + 1``); interpolation ``zoh``;
     * ``"linear"``: linear between ``(times[i], values[i])``, constant outside; interpolation ``linear``.
+
+    Attributes
+    ----------
+    kind : {"constant", "steps", "linear"}
+        As above.
+    times : tuple of float
+        Step or sample times [s].
+    values : tuple of float
+        Tail pitch values [rad].
     """
 
     kind: str
@@ -48,17 +57,41 @@ class TailSchedule:
 
     @classmethod
     def constant(cls, value: float) -> "TailSchedule":
-        """A constant tail pitch [rad]."""
+        """A constant tail pitch [rad].
+
+        Parameters
+        ----------
+        value : float
+            Tail pitch [rad].
+        """
         return cls("constant", (), (value,))
 
     @classmethod
     def steps(cls, initial: float, times, values) -> "TailSchedule":
-        """``initial`` until ``times[0]``, then ``values[i]`` from ``times[i]`` on [rad, s]."""
+        """``initial`` until ``times[0]``, then ``values[i]`` from ``times[i]`` on [rad, s].
+
+        Parameters
+        ----------
+        initial : float
+            Tail pitch before the first step [rad].
+        times : array_like
+            Step times [s], increasing.
+        values : array_like
+            Tail pitch from each step on [rad].
+        """
         return cls("steps", tuple(times), (initial, *values))
 
     @classmethod
     def linear(cls, times, values) -> "TailSchedule":
-        """Piecewise-linear through the samples ``(times[i], values[i])`` [s, rad]."""
+        """Piecewise-linear through the samples ``(times[i], values[i])`` [s, rad].
+
+        Parameters
+        ----------
+        times : array_like
+            Sample times [s], increasing.
+        values : array_like
+            Tail pitch at the samples [rad].
+        """
         return cls("linear", tuple(times), tuple(values))
 
     @property
@@ -67,7 +100,13 @@ class TailSchedule:
         return "linear" if self.kind == "linear" else "zoh"
 
     def value(self, t) -> np.ndarray:
-        """delta at times ``t`` [rad] (numpy)."""
+        """delta at times ``t`` [rad] (numpy).
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+        """
         t = np.asarray(t, dtype=float)
         if self.kind == "constant":
             return np.full(t.shape, self.values[0])
@@ -77,13 +116,27 @@ class TailSchedule:
         return np.interp(t, self.times, self.values)
 
     def discontinuities(self, t0: float, t1: float) -> list[float]:
-        """Step times strictly inside (t0, t1)."""
+        """Step times strictly inside (t0, t1).
+
+        Parameters
+        ----------
+        t0, t1 : float
+            The interval [s].
+        """
         if self.kind != "steps":
             return []
         return [t for t in self.times if t0 < t < t1]
 
     def expr(self, t, segment_start: float):
-        """Symbolic delta(t) valid on a segment starting at ``segment_start`` with no step inside."""
+        """Symbolic delta(t) valid on a segment starting at ``segment_start`` with no step inside.
+
+        Parameters
+        ----------
+        t : casadi.SX or casadi.MX
+            Symbolic time [s].
+        segment_start : float
+            Start of the segment [s].
+        """
         if self.kind == "linear":
             ts, vs = np.asarray(self.times), np.asarray(self.values)
             # constant extension outside the samples
@@ -97,6 +150,11 @@ class TailSchedule:
 
         ``zoh``: both the value at the step start (a step inside a time step acts at the next node);
         ``linear``: the values at both ends (exact when the samples lie on the grid).
+
+        Parameters
+        ----------
+        t_grid : ndarray
+            The time grid [s].
         """
         t_grid = np.asarray(t_grid, dtype=float)
         if self.interpolation == "zoh":

@@ -62,7 +62,17 @@ def _lift_alpha(model, speed: float) -> float:
 
 def cold_starts(model, speed: float | None = None, alpha: float | None = None) -> list[tuple[float, float]]:
     """Start (airspeed [m/s], angle of attack [rad]) pairs: the caller's first, then multiples of the
-    reference speed with the angle of attack that carries the weight at the wing's lift slope."""
+    reference speed with the angle of attack that carries the weight at the wing's lift slope.
+
+    Parameters
+    ----------
+    model : Model
+        The model (its reference speed and wing).
+    speed : float, optional
+        The caller's start airspeed [m/s].
+    alpha : float, optional
+        The caller's start angle of attack [rad] (derived from the speed when omitted).
+    """
     ref = model.reference_speed
     out = []
     if speed is not None:
@@ -76,7 +86,21 @@ def cold_starts(model, speed: float | None = None, alpha: float | None = None) -
 
 def cold_guess(model, theta: np.ndarray, speed: float, alpha: float, altitude: float) -> NodeGuess:
     """One period of RK4 flight from level flight (the second of two, so that the flapping-locked
-    oscillation has settled), moved back to the start position."""
+    oscillation has settled), moved back to the start position.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    theta : ndarray
+        Parameters followed by the controls.
+    speed : float
+        Start airspeed [m/s].
+    alpha : float
+        Start angle of attack [rad].
+    altitude : float
+        [m].
+    """
     npar = len(model.param_names)
     p, u = theta[:npar], theta[npar:]
     x0 = model.start_state(airspeed=speed, alpha=alpha, altitude=altitude)
@@ -117,6 +141,8 @@ class TrimProblem:
         For problems with more free quantities than targets (IPOPT minimises the mean power).
     objective : str, optional
         The minimised mean (``"mean_power"`` by default) when there are more free quantities than targets.
+    mesh : Mesh, optional
+        The collocation mesh as one object (overrides ``scheme``).
     """
 
     def __init__(self, model, *, free=("tail_pitch",), targets=("mean_climb_rate",), intervals: int | None = None,
@@ -329,7 +355,15 @@ def _same_trim(a: TrimResult, b: TrimResult) -> bool:
 
 def orbit_means(system, orbit) -> dict:
     """Cycle means of every :data:`~ornithopter_ocp.trim_result.MEAN_KEYS` output over an orbit, by the
-    collocation quadrature."""
+    collocation quadrature.
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+        The vehicle's periodic system.
+    orbit : PeriodicOrbit
+        The orbit.
+    """
     mesh = orbit.mesh
     idx = mesh.collocation_index()
     out = system.flow.map(idx.size)(orbit.t[idx][None, :], orbit.X[:, idx], orbit.p)

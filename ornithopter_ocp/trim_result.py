@@ -45,6 +45,14 @@ class TrimResult:
         The start the solve came from (``airspeed`` [m/s], ``alpha`` [rad], ``tail_pitch`` [rad]).
     model : Model or None
         The model it belongs to (not saved).
+    param_names : tuple of str
+        The model's parameter names.
+    control_names : tuple of str
+        The model's control names.
+    method : str
+        The solver that produced it (for example ``"newton"``).
+    z : ndarray or None
+        The decision vector (warm starts; not compared).
     """
 
     orbit: PeriodicOrbit
@@ -155,7 +163,13 @@ class TrimResult:
     # ----------------------------------------------------------------- JSON
     def to_json(self, *, others: bool = True) -> dict:
         """Public JSON (``tail_pitch_rad``, ``mean_airspeed_mps``, ``x0``, ``p``, ``period_s``, ...; the keys of
-        earlier versions are kept)."""
+        earlier versions are kept).
+
+        Parameters
+        ----------
+        others : bool
+            Include the other trims found.
+        """
         m = self.means
         out = {
             "success": self.success, "status": self.status, "message": self.message, "method": self.record.method,
@@ -183,7 +197,15 @@ class TrimResult:
 
     @classmethod
     def from_json(cls, d: Mapping[str, Any], model=None) -> "TrimResult":
-        """Inverse of :meth:`to_json` (give ``model`` to analyse or continue it)."""
+        """Inverse of :meth:`to_json` (give ``model`` to analyse or continue it).
+
+        Parameters
+        ----------
+        d : dict
+            The mapping written by :meth:`to_json`.
+        model : Model, optional
+            The model to attach.
+        """
         system = model.periodic_system() if model is not None else None
         orbit = PeriodicOrbit.from_json(d["orbit_record"], system)
         others = tuple(cls.from_json(o, model) for o in d.get("other_trims", ()))

@@ -155,7 +155,27 @@ class Limits:
 
 @dataclass(frozen=True, kw_only=True)
 class Vehicle:
-    """The whole vehicle: geometry, masses, air, aerodynamic settings, default kinematics and limits."""
+    """The whole vehicle: geometry, masses, air, aerodynamic settings, default kinematics and limits.
+
+    Attributes
+    ----------
+    wing : Wing
+        Wing geometry and mass.
+    tail : Tail
+        Tail geometry and mass.
+    body : Body
+        Body mass and inertia.
+    air : Air
+        The atmosphere (density, kinematic viscosity, gravity).
+    aero : AeroSettings
+        Aerodynamic settings.
+    flapping : Flapping
+        Default kinematics.
+    limits : Limits
+        Bounds of the tail pitch and the parameters.
+    source : str
+        Where the vehicle was read from.
+    """
 
     wing: Wing
     tail: Tail
@@ -257,6 +277,13 @@ def _read_sections(data: dict[str, Any], source: str, plausible: dict) -> dict[s
 
 def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle:
     """Validate a nested mapping (as read from TOML) and build a :class:`Vehicle`.
+
+    Parameters
+    ----------
+    data : dict
+        The nested mapping.
+    source : str
+        Where it came from (named in error messages).
 
     Raises
     ------

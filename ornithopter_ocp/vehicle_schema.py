@@ -114,7 +114,13 @@ _EXPECT = {
 
 
 def expectation(check: Any) -> str:
-    """The words of a hard check."""
+    """The words of a hard check.
+
+    Parameters
+    ----------
+    check : str or tuple
+        A named check or a ``(kind, low, high)`` range.
+    """
     if isinstance(check, tuple):
         return f"a number in [{check[1]:g}, {check[2]:g}]"
     return _EXPECT[check]
@@ -180,6 +186,13 @@ def _pair(where: str, key: str, value: Any) -> tuple[float, float]:
 
 def parse_limits(where: str, table: Any) -> tuple[dict[str, tuple[float, float]], dict[str, tuple[float, float]]]:
     """Split a ``[limits]`` table into (model bounds by limit key, plausibility overrides by ``section.key``).
+
+    Parameters
+    ----------
+    where : str
+        The source (named in error messages).
+    table : dict or None
+        The ``[limits]`` table.
 
     Raises
     ------
