@@ -408,9 +408,14 @@ class PeriodicBVP:
         iters, dt, status, lu, lam_out = 0, 0.0, "", None, None
         ok = False
         if self.square:
-            res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi)
+            # a warm step from this problem's last converged solution starts from its factorisation (checked
+            # by its contraction); only then, so that a result depends on its start alone, not on history
+            last = getattr(self, "_last", None)
+            lu0 = last[1] if last is not None and np.array_equal(last[0], z0[:self.nw]) else None
+            res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi, lu0=lu0)
             z, ok, status, iters, dt, lu = (res.z, res.converged, f"newton: {res.status}", res.iterations,
                                             res.solve_time_s, res.lu)
+            self._last = (z[:self.nw].copy(), lu) if ok and lu is not None else None
             method = "newton"
         if not ok and (fallback or not self.square):
             sol = self.nlp_solver.solve(x0=z0, p=par, lbx=lo, ubx=hi, lbg=0.0, ubg=0.0,

@@ -19,6 +19,9 @@ import numpy as np
 
 __all__ = ["collocation_points", "CollocationCoefficients", "coefficients", "Transcription", "Mesh", "interpolate_nodes"]
 
+#: threads of the mapped ODE call in MX transcriptions (a compiled right-hand side; this machine class has 2 cores)
+MAP_THREADS = 2
+
 
 def collocation_points(degree: int, scheme: str) -> np.ndarray:
     """The ``degree`` collocation points in (0, 1] (Radau ends at 1) of ``"legendre"`` or ``"radau"``.
@@ -170,16 +173,18 @@ class Transcription:
         t_nodes = self.t0 + ca.DM(s_nodes).T * self.horizon  # 1 x npts
         first = ca.DM(s_nodes).T if time_input == "normalized" else t_nodes  # what the ode receives
 
-        # collocation equations, evaluated by one mapped call of the ODE (inlined into SX)
+        # collocation equations, evaluated by one mapped call of the ODE (inlined into SX; with MX, a call of
+        # a compiled ODE, mapped over two threads: its Jacobian map inherits them)
         idx_col = np.array([k * (d + 1) + r for k in range(n) for r in range(1, d + 1)])
+        mapped = (lambda m: ode.map(m)) if symbolic == "SX" else (lambda m: ode.map(m, "thread", MAP_THREADS))
         if self.nu:
             self.u = sym("u", self.nu * n)
             U = ca.reshape(self.u, self.nu, n)
             u_col = ca.horzcat(*[U[:, k] for k in range(n) for _ in range(d)])
-            f_col = ode.map(idx_col.size)(first[:, idx_col], X[:, idx_col], u_col, self.p)
+            f_col = mapped(idx_col.size)(first[:, idx_col], X[:, idx_col], u_col, self.p)
         else:
             self.u = sym("u", 0)
-            f_col = ode.map(idx_col.size)(first[:, idx_col], X[:, idx_col], self.p)
+            f_col = mapped(idx_col.size)(first[:, idx_col], X[:, idx_col], self.p)
         defects = []
         continuity = []
         for k in range(n):

@@ -26,6 +26,7 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
+from .collocation import MAP_THREADS
 from .harmonics import AMBIGUOUS_SHARE, resolve_branch
 from .monodromy import interval_condensation, monodromy_sensitivity, product_qr, propagate_nodes
 from .record import Check, SolveRecord
@@ -291,7 +292,8 @@ def jacobian_at_nodes(system, t: np.ndarray, X: np.ndarray, p, idx: np.ndarray,
         ``df/dx(t, x, p)`` (built from the system when omitted).
     """
     jac = jac if jac is not None else _jacobian_function(system)
-    J = np.asarray(jac.map(idx.size)(t[idx], X[:, idx], np.asarray(p, float)), float)
+    mapped = jac.map(idx.size) if system.expandable else jac.map(idx.size, "thread", MAP_THREADS)
+    J = np.asarray(mapped(t[idx], X[:, idx], np.asarray(p, float)), float)
     nx = system.nx
     return J.reshape(nx, idx.size, nx).transpose(1, 0, 2)
 
@@ -331,7 +333,7 @@ def _mode(mu, T, mesh, nodes, scale, names, label="") -> Mode:
 
 
 def analyse_orbit(system, *, t, X, p, period: float, mesh, periodic_states, autonomous: bool,
-                  jac: ca.Function | None = None):
+                  jac: ca.Function | None = None, A_nodes: np.ndarray | None = None):
     """The condensation path: monodromy, multipliers, modes and the consistency checks.
 
     Parameters
@@ -354,6 +356,8 @@ def analyse_orbit(system, *, t, X, p, period: float, mesh, periodic_states, auto
         The orbit of an autonomous system (one trivial multiplier along the flow).
     jac : casadi.Function, optional
         ``df/dx`` (built from the system when omitted).
+    A_nodes : ndarray (nodes - 1, nx, nx), optional
+        ``df/dx`` already evaluated at every node but the last (then ``jac`` is not used).
 
     Returns
     -------
@@ -361,7 +365,7 @@ def analyse_orbit(system, *, t, X, p, period: float, mesh, periodic_states, auto
     """
     desc = system.description
     idx = mesh.collocation_index()
-    A = jacobian_at_nodes(system, t, X, p, idx, jac)
+    A = A_nodes[idx] if A_nodes is not None else jacobian_at_nodes(system, t, X, p, idx, jac)
     mats, Ys = interval_condensation(A, mesh.intervals, mesh.degree, mesh.scheme, period)
     phi = product_qr(mats)
     per = desc.indices("states", periodic_states)

@@ -23,8 +23,8 @@ from dataclasses import replace
 import numpy as np
 
 from .collocation import coefficients
-from .floquet import (FLOQUET_TOL, FloquetError, FloquetResult, Mode, analyse_orbit, jacobian_at_nodes,
-                      mesh_change_check, sensitivity_check)
+from .floquet import (FLOQUET_TOL, FloquetError, FloquetResult, Mode, _jacobian_function, analyse_orbit,
+                      jacobian_at_nodes, mesh_change_check, sensitivity_check)
 from .record import Check, SolveRecord
 from .simulate import simulate_cvodes
 
@@ -124,10 +124,10 @@ def exponent_continuation(model, trim, *, steps: int = 8) -> dict:
             "final_exponents": [[v.real, v.imag] for v in path[-1]], "branches": branches}
 
 
-def _averaged_eigenvalues(system, trim, jac=None) -> np.ndarray:
+def _averaged_eigenvalues(system, trim, jac=None, A_nodes=None) -> np.ndarray:
     mesh = trim.mesh
     idx = np.arange(trim.t.size - 1)
-    A = jacobian_at_nodes(system, trim.t, trim.X, trim.orbit.p, idx, jac)
+    A = A_nodes if A_nodes is not None else jacobian_at_nodes(system, trim.t, trim.X, trim.orbit.p, idx, jac)
     weights = np.concatenate([coefficients(mesh.degree, mesh.scheme).B] * mesh.intervals) / mesh.intervals
     d = system.description
     per = d.indices("states", d.periodic_states)
@@ -179,12 +179,16 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
     d = model.description
     timings = {}
     t0 = time.perf_counter()
+    if "flow_jac_x" not in model.cache:  # one df/dx Function per model, built on first use
+        model.cache["flow_jac_x"] = _jacobian_function(system)
+    A_nodes = jacobian_at_nodes(system, trim.t, trim.X, trim.orbit.p, np.arange(trim.t.size - 1),
+                                model.cache["flow_jac_x"])
     phi, mults, trivial, modes, checks, _ = analyse_orbit(
         system, t=trim.t, X=trim.X, p=trim.orbit.p, period=trim.period_s, mesh=trim.mesh,
-        periodic_states=d.periodic_states, autonomous=False)
+        periodic_states=d.periodic_states, autonomous=False, A_nodes=A_nodes)
     timings["collocation"] = time.perf_counter() - t0
     modes = label_modes(modes, trim.means["airspeed"])
-    extras: dict = {"averaged_eigenvalues": _averaged_eigenvalues(system, trim)}
+    extras: dict = {"averaged_eigenvalues": _averaged_eigenvalues(system, trim, A_nodes=A_nodes)}
     diagnostics: dict = {}
     phi_s = None
     if verify:

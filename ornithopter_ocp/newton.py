@@ -88,8 +88,26 @@ class SparseNewton:
         dz[self._perm] = y
         return dz
 
+    def _damped(self, z, dz, norm_dz, lam, lu, par, w, min_damping):
+        """Deuflhard's damping of the step ``dz``: ``(accepted, lam, z_try, r_try, dz_bar, norm_bar)``."""
+        while lam >= min_damping:
+            z_try = z + lam * dz
+            r_try = np.asarray(self.residual(z_try, par), dtype=float).ravel()
+            if np.all(np.isfinite(r_try)):
+                dz_bar = self.step(lu, r_try)
+                norm_bar = float(np.linalg.norm(dz_bar / w))
+                if norm_bar <= (1.0 - 0.25 * lam) * norm_dz or norm_bar <= 1e-12:
+                    return True, lam, z_try, r_try, dz_bar, norm_bar
+                # Deuflhard's estimate of the admissible damping from the observed nonlinearity
+                kappa = float(np.linalg.norm((dz_bar - (1.0 - lam) * dz) / w))
+                mu = 0.5 * norm_dz * lam**2 / kappa if kappa > 0 else 0.5 * lam
+                lam = min(max(mu, 0.1 * lam), 0.5 * lam)
+            else:
+                lam *= 0.25
+        return False, lam, None, None, None, None
+
     def solve(self, z0, par, *, tol: float = 1e-10, max_iter: int = 30, lower=None, upper=None,
-              min_damping: float = 1e-4, scale=None) -> NewtonResult:
+              min_damping: float = 1e-4, scale=None, lu0=None) -> NewtonResult:
         """Solve from ``z0``.
 
         The damping follows Deuflhard's natural monotonicity test: a step fraction lambda is accepted
@@ -114,6 +132,9 @@ class SparseNewton:
             Smallest step fraction before giving up.
         scale : array_like, optional
             Characteristic magnitudes of the unknowns (default: ``max(|z0|, 1)``).
+        lu0 : factorisation, optional
+            A factorisation of a nearby Jacobian (the previous solve's, for warm starts): the first steps
+            are simplified-Newton steps with it while they contract tenfold, then fresh Jacobians.
         """
         t0 = time.perf_counter()
         z = np.array(z0, dtype=float).ravel().copy()
@@ -127,7 +148,13 @@ class SparseNewton:
         converged = False
         lam = 1.0
         with interruptible() as guard:
-            r, J = self.evaluate(z, par)
+            if lu0 is not None:
+                r, J = np.asarray(self.residual(z, par), dtype=float).ravel(), None
+                lu = lu0
+                dz_next = self.step(lu0, r)  # a simplified-Newton correction to take instead of a new Jacobian
+            else:
+                r, J = self.evaluate(z, par)
+                dz_next = None
             for it in range(max_iter + 1):
                 guard.check()
                 res = float(np.abs(r).max()) if r.size else 0.0
@@ -140,38 +167,35 @@ class SparseNewton:
                     break
                 if it == max_iter:
                     break
-                try:
-                    lu = self.factorize(J)
-                except RuntimeError as exc:  # singular Jacobian
-                    status = f"singular Jacobian ({exc})"
-                    break
-                dz = self.step(lu, r)
+                if dz_next is None:
+                    if J is None:
+                        r, J = self.evaluate(z, par)
+                    try:
+                        lu = self.factorize(J)
+                    except RuntimeError as exc:  # singular Jacobian
+                        status = f"singular Jacobian ({exc})"
+                        break
+                    dz = self.step(lu, r)
+                else:
+                    dz = dz_next
                 if not np.all(np.isfinite(dz)):
                     status = "non-finite step"
                     break
                 norm_dz = float(np.linalg.norm(dz / w))
                 lam = min(1.0, 2.0 * lam, _fraction_to_boundary(z, dz, lo, hi))
-                accepted = False
-                while lam >= min_damping:
-                    z_try = z + lam * dz
-                    r_try = np.asarray(self.residual(z_try, par), dtype=float).ravel()
-                    if np.all(np.isfinite(r_try)):
-                        dz_bar = self.step(lu, r_try)
-                        norm_bar = float(np.linalg.norm(dz_bar / w))
-                        if norm_bar <= (1.0 - 0.25 * lam) * norm_dz or norm_bar <= 1e-12:
-                            accepted = True
-                            break
-                        # Deuflhard's estimate of the admissible damping from the observed nonlinearity
-                        kappa = float(np.linalg.norm((dz_bar - (1.0 - lam) * dz) / w))
-                        mu = 0.5 * norm_dz * lam**2 / kappa if kappa > 0 else 0.5 * lam
-                        lam = min(max(mu, 0.1 * lam), 0.5 * lam)
-                    else:
-                        lam *= 0.25
+                accepted, lam, z_try, r_try, dz_bar, norm_bar = self._damped(z, dz, norm_dz, lam, lu, par, w,
+                                                                             min_damping)
                 if not accepted:
+                    if dz_next is not None:  # the old factorisation no longer contracts: a fresh Jacobian
+                        dz_next, J, lam = None, None, 1.0
+                        history.pop()
+                        continue
                     status = "damping failed (the Newton iteration does not contract from this start)"
                     break
-                z = z_try
-                r, J = self.evaluate(z, par)
+                z, r, J = z_try, r_try, None
+                # a full step that contracted tenfold: the factorisation is still good (simplified Newton,
+                # Deuflhard's NLEQ strategy); its correction at the new point is already computed
+                dz_next = dz_bar if lam == 1.0 and norm_bar <= 0.1 * norm_dz else None
         return NewtonResult(z=z, converged=converged, status=status, iterations=len(history) - 1,
                             residual=history[-1] if history else float("nan"),
                             solve_time_s=time.perf_counter() - t0, history=history, lu=lu)
