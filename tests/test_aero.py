@@ -244,3 +244,24 @@ def test_wing_cycle_rejects_bad_input_naming_it(vehicle, kw, match):
     base.update(kw)
     with pytest.raises(ValueError, match=match):
         wing_cycle(vehicle, **base)
+
+
+def test_the_lag_acts_on_the_zero_mean_part_only(vehicle):
+    """The extended model lags only the oscillation of the relative angle about its cycle mean: the cycle
+    mean it uses (8 phases x 5 span stations) equals the mean of the 3/4-chord angle over 256 phases at
+    every strip, and that mean differs from the flight angle by degrees at 45 deg flapping (the steady
+    bias the earlier form scaled by F' < 1), so a lag on it would not vanish as k -> 0 for the body."""
+    import casadi as ca
+
+    from ornithopter_ocp.aero.extended import cycle_mean_angle
+    from ornithopter_ocp.kinematics import SINUSOID
+
+    st = strips_of(vehicle, 20)
+    flight = (8.0, 1.2, 0.3)  # u, w [m/s], q [rad/s]
+    kin = (8.0, D(45), D(30), D(249), 0.0)
+    mean = np.array(ca.DM(cycle_mean_angle(vehicle, st, SINUSOID, *flight, *kin))).ravel()
+    f = extended_wing_function(vehicle, 20)
+    ts = np.arange(256) / 256 / 8.0
+    alpha = np.array([np.array(f(t, ca.DM(flight), *kin)[EXTENDED_OUTPUTS.index("alpha")]).ravel() for t in ts])
+    assert np.abs(alpha.mean(axis=0) - mean).max() < 2e-4
+    assert np.degrees(np.abs(mean - math.atan2(1.2, 8.0)).max()) > 1.0
