@@ -92,13 +92,14 @@ def _answers(model, trim) -> dict:
 
 
 def _trim_like(model, base, altitude):
+    """The variant's paper trim: from the baseline orbit, else cold starts around the baseline's flight
+    condition; IPOPT backs Newton up briefly only (a variant that trims nowhere near the baseline is reported
+    as such, not searched for at length)."""
     from .trim import trim
 
-    r = trim(model, tail_pitch=base.tail_pitch, altitude=altitude, guess=base, raise_on_failure=False)
-    if not r.success:  # a cold start from the baseline's flight condition
-        r = trim(model, tail_pitch=base.tail_pitch, altitude=altitude, guess_speed=base.means["airspeed"],
-                 guess_alpha=base.means["alpha"], search_others=False, raise_on_failure=False)
-    return r
+    return trim(model, tail_pitch=base.tail_pitch, altitude=altitude, guess=base, guess_speed=base.means["airspeed"],
+                guess_alpha=base.means["alpha"], search_others=False, raise_on_failure=False,
+                ipopt_options={"max_iter": 40})
 
 
 def sensitivity_band(vehicle, baseline, *, variants=None, altitude: float = 0.0, progress=None) -> SensitivityResult:
