@@ -516,6 +516,11 @@ def generic_floquet(orbit, *, verify: bool = False) -> FloquetResult:
     verify : bool
         Also the CVODES monodromy and the refined-mesh multipliers.
     """
+    from .orbit import PeriodicOrbit
+
+    if not isinstance(orbit, PeriodicOrbit):
+        raise TypeError(f"floquet got a {type(orbit).__name__}; expected a PeriodicOrbit (oo.periodic_orbit) or a "
+                        "TrimResult (oo.trim)")
     if not getattr(orbit, "success", False):
         raise ValueError("the orbit was not verified (success=False); expected a converged orbit that passed its "
                          "periodicity check")

@@ -463,6 +463,10 @@ def plan_altitude_change(model, trim, *, target_altitude: float, duration: float
     -------
     PlanResult
     """
+    from .trim_result import TrimResult
+
+    if not isinstance(trim, TrimResult):
+        raise TypeError(f"trim is a {type(trim).__name__}; expected a TrimResult (oo.trim)")
     T = trim.period_s
     durs = [duration] if free_durations is None else list(free_durations)
     beats_list = []

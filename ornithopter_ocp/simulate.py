@@ -17,6 +17,7 @@ import casadi as ca
 import numpy as np
 
 from .dynamics import Model
+from .interrupts import interruptible
 from .tail_schedule import TailSchedule
 
 __all__ = ["SimulationResult", "rk4_step_function", "rk4_horizon_function", "simulate", "simulate_cvodes",
@@ -242,7 +243,8 @@ def simulate(model: Model, x0, duration: float, tail: TailSchedule | float, p=No
     u0, u1 = sched.step_inputs(t)
     fn = horizon_fn if horizon_fn is not None else rk4_horizon_function(model, n, steps_per_period, compiled=compiled)
     tic = time.perf_counter()
-    X = np.array(fn(x0, t0, u0[None, :], u1[None, :], p)).T
+    with interruptible():
+        X = np.array(fn(x0, t0, u0[None, :], u1[None, :], p)).T
     wall = time.perf_counter() - tic
     u = sched.value(t)
     res = SimulationResult(t=t, x=X, tail_pitch=u, p=p, param_names=model.param_names, state_names=model.state_names,
@@ -298,14 +300,15 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
     tic = time.perf_counter()
     xs = [x0[None, :]] if abs(t_out[0] - t0) < 1e-12 else []
     xa = x0
-    for a, b in zip(edges[:-1], edges[1:]):
-        inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
-        grid = np.unique(np.concatenate([inside, [b]]))
-        integ = _cvodes_segment(model, sched, a, grid, rtol, atol)
-        sol = np.array(integ(x0=xa, p=p)["xf"]).T
-        keep = np.isin(grid, inside)
-        xs.append(sol[keep])
-        xa = sol[-1]
+    with interruptible():  # CVODES turns a Ctrl-C in its right-hand side into an error: re-raised as one
+        for a, b in zip(edges[:-1], edges[1:]):
+            inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
+            grid = np.unique(np.concatenate([inside, [b]]))
+            integ = _cvodes_segment(model, sched, a, grid, rtol, atol)
+            sol = np.array(integ(x0=xa, p=p)["xf"]).T
+            keep = np.isin(grid, inside)
+            xs.append(sol[keep])
+            xa = sol[-1]
     wall = time.perf_counter() - tic
     X = np.vstack(xs)
     u = sched.value(t_out)

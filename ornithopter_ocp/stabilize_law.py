@@ -21,6 +21,7 @@ import numpy as np
 
 from .collocation import interpolate_nodes
 from .dynamics import STATE_NAMES
+from .interrupts import interruptible
 
 __all__ = ["FeedbackLaw", "Gust", "Flight", "fly"]
 
@@ -368,7 +369,8 @@ def fly(model, law: FeedbackLaw, x0, duration: float, *, p=None, wind=None, step
         sel[ns, law.state_index[law.states.index(law.integral_of)]] = 1.0
     step = _step_function(model, ns)
     acc = step.mapaccum("cl_rk4_horizon", n, [0], [0])
-    Xa, dl, raw = acc(np.append(x0, 0.0), t[:-1], h, data, sel, law.tail_lower, law.tail_upper, p)
+    with interruptible():
+        Xa, dl, raw = acc(np.append(x0, 0.0), t[:-1], h, data, sel, law.tail_lower, law.tail_upper, p)
     Xa = np.hstack([np.append(x0, 0.0)[:, None], np.asarray(Xa, float)]).T
     X, zeta = Xa[:, :model.nx], Xa[:, model.nx]
     dl, raw = np.asarray(dl, float), np.asarray(raw, float)

@@ -221,7 +221,7 @@ class TrimProblem:
         return dict(zip(self.targets, tv.tolist()))
 
     def _start(self, altitude: float) -> np.ndarray:
-        if not math.isfinite(altitude):
+        if isinstance(altitude, bool) or not isinstance(altitude, (int, float, np.floating)) or not math.isfinite(altitude):
             raise ValueError(f"altitude = {altitude!r}; expected a finite altitude [m]")
         pos = self.model.position_start(altitude)
         return np.array([pos[n] for n in self.cache.system.description.cyclic])

@@ -202,3 +202,103 @@ def test_a_fifo_as_the_vehicle_file_does_not_hang(tmp_path, capsys):
     os.mkfifo(fifo)
     assert main(["wing", "--config", str(fifo)]) == 2
     assert "not a regular file" in capsys.readouterr().err
+
+
+# ---- library misuse -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("call,exc,words", [
+    (lambda oo, m: oo.trim(m, tail_pitch=float("nan")), ValueError, "tail_pitch"),
+    (lambda oo, m: oo.trim(m, free=("nonsense",)), ValueError, "expected names among"),
+    (lambda oo, m: oo.trim(m, targets={"mean_speed": 1.0}), ValueError, "mean_speed"),
+    (lambda oo, m: oo.trim(m, altitude="high"), ValueError, "altitude"),
+    (lambda oo, m: oo.trim(m, p=[1, 2]), ValueError, "expected 6 finite values"),
+    (lambda oo, m: oo.floquet("trim"), TypeError, "PeriodicOrbit"),
+    (lambda oo, m: oo.simulate(m, [float("nan")] * 6, 1.0, 0.1, m.default_p), ValueError, "x0"),
+    (lambda oo, m: oo.simulate(m, [0.0] * 3, 1.0, 0.1, m.default_p), ValueError, "expected 6 finite states"),
+    (lambda oo, m: oo.plan_altitude_change(m, None, target_altitude=1.0, duration=1.0), TypeError, "TrimResult"),
+    (lambda oo, m: oo.build_model(backend="gpu"), ValueError, "backend"),
+])
+def test_library_misuse_names_the_argument(model, call, exc, words):
+    import ornithopter_ocp as oo
+
+    with pytest.raises(exc, match=words):
+        call(oo, model)
+
+
+# ---- interrupts at random moments of real work ------------------------------------------------------------
+
+@pytest.mark.parametrize("delay", [0.02, 0.15, 0.4])
+def test_ctrl_c_at_a_random_moment_of_a_trim_stops_within_a_second(model, delay):
+    """An impossible trim (Newton, IPOPT backup, cold starts): SIGINT after ``delay`` s ends it
+    with KeyboardInterrupt within a second, wherever it was, and no further strategy is tried."""
+    import threading
+    import time
+
+    import ornithopter_ocp as oo
+
+    sent = {}
+
+    def kick():
+        sent["t"] = time.perf_counter()
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Timer(delay, kick)
+    timer.start()
+    t0 = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            for _ in range(50):  # enough work to outlast the delay
+                oo.trim(model, free=("tail_pitch", "frequency"),
+                        targets={"mean_airspeed": 60.0, "mean_climb_rate": 0.0}, altitude=10.5,
+                        raise_on_failure=False)
+    finally:
+        timer.cancel()
+    assert "t" in sent and time.perf_counter() - sent["t"] < 1.0
+    assert time.perf_counter() - t0 < delay + 1.5
+
+
+def test_ctrl_c_during_a_stage_records_nothing_as_done(tmp_path):
+    """Interrupted in the middle of the trim stage: the manifest does not list the stage, and the next run
+    computes it."""
+    import io
+    import threading
+
+    from ornithopter_ocp.study.reproduce import reproduce
+
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            reproduce(tmp_path, only=["trim_curve"], stream=io.StringIO(), progress=False, force=True)
+    finally:
+        timer.cancel()
+    manifest = tmp_path / "manifest.json"
+    stages = json.loads(manifest.read_text())["stages"] if manifest.exists() else {}
+    assert "trim_curve" not in stages
+
+
+def test_ctrl_c_inside_the_planner_stops_it_and_tries_nothing_else(model, paper_trim):
+    """The planner's IPOPT runs Python callbacks (exact Jacobian and Hessian, progress): the interrupt still
+    ends the solve at once as KeyboardInterrupt, not as a failed plan."""
+    import threading
+    import time
+
+    from ornithopter_ocp.planner import Planner
+
+    planner = Planner(model, paper_trim, 40, progress=None)
+    h0 = float(model.altitude_of(paper_trim.x0))
+    sent = {}
+
+    def kick():
+        sent["t"] = time.perf_counter()
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Timer(0.1, kick)
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            for _ in range(20):
+                planner.solve(h0 + 0.5, warm=False, verify=False)
+    finally:
+        timer.cancel()
+    assert time.perf_counter() - sent["t"] < 1.0
