@@ -265,6 +265,46 @@ class FloquetResult:
         }
 
 
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any], orbit=None) -> "FloquetResult":
+        """The result of :meth:`to_json` (its orbit, when not given, is the stored trim: reloaded as a
+        :class:`~ornithopter_ocp.trim_result.TrimResult` when the JSON carries one, else None).
+
+        Parameters
+        ----------
+        d : mapping
+            The JSON object.
+        orbit : PeriodicOrbit or TrimResult, optional
+            The analysed orbit, if the caller has it.
+        """
+        c = lambda v: np.array([complex(a, b) for a, b in v], complex)  # noqa: E731
+        mults = c(d["multipliers"])
+        if orbit is None and d.get("trim"):
+            from .trim_result import TrimResult
+
+            try:
+                orbit = TrimResult.from_json(d["trim"])
+            except (KeyError, TypeError, ValueError):
+                orbit = None
+        extras = {k: v for k, v in d.items() if k not in _FLOQUET_KEYS}
+        if d.get("continuation"):
+            extras["continuation"] = d["continuation"]
+        if d.get("averaged_model_eigenvalues"):
+            extras["averaged_eigenvalues"] = c(d["averaged_model_eigenvalues"])
+        sens = d.get("monodromy_sensitivity")
+        return cls(orbit=orbit, multipliers=mults, trivial=len(d.get("trivial_multipliers", [])),
+                   monodromy=np.asarray(d["monodromy"], float), modes=tuple(Mode.from_json(m) for m in d["modes"]),
+                   record=SolveRecord.from_json(d["record"]),
+                   monodromy_sensitivity=None if sens is None else np.asarray(sens, float), extras=extras,
+                   timings=dict(d.get("timings_s", {})))
+
+
+#: keys of :meth:`FloquetResult.to_json` that are not extras
+_FLOQUET_KEYS = ("success", "record", "multipliers", "trivial_multipliers", "max_abs_multiplier", "monodromy",
+                 "monodromy_sensitivity", "method_agreement", "multiplier_agreement", "mesh_change", "liouville_error",
+                 "trim", "modes", "averaged_model_eigenvalues", "continuation", "timings_s")
+
+
 def _jacobian_function(system) -> ca.Function:
     sym = ca.SX.sym if system.expandable else ca.MX.sym
     t, x, p = sym("t"), sym("x", system.nx), sym("p", len(system.description.params))

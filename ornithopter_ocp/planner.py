@@ -148,6 +148,39 @@ class PlanResult:
                              "overshoot_weight": s.overshoot_weight}, **dict(self.info)}
 
 
+    @classmethod
+    def from_json(cls, d: Mapping[str, Any]) -> "PlanResult":
+        """The plan of :meth:`to_json`.
+
+        Parameters
+        ----------
+        d : mapping
+            The JSON object.
+        """
+        st = d["settings"]
+        settings = PlannerSettings(intervals_per_beat=int(st["intervals_per_beat"]), degree=int(st["degree"]),
+                                   tail_range=math.radians(st["tail_range_deg"]),
+                                   rate_limit=math.radians(st["rate_limit_deg_s"]),
+                                   altitude_scale=float(st["altitude_scale_m"]), rate_weight=float(st["rate_weight"]),
+                                   overshoot_weight=float(st["overshoot_weight"]))
+        a = lambda k: np.asarray(d[k], float)  # noqa: E731
+        info = {k: v for k, v in d.items() if k not in _PLAN_KEYS}
+        return cls(t_s=np.asarray(d["tail_pitch_schedule"]["t_s"], float),
+                   tail_pitch=np.asarray(d["tail_pitch_schedule"]["tail_pitch_rad"], float), t_nodes=a("t_s"),
+                   altitude=a("altitude_m"), airspeed=a("airspeed_mps"), theta=a("theta_rad"), x_e=a("x_E_m"),
+                   start_altitude=float(d["start_altitude_m"]), target_altitude=float(d["target_altitude_m"]),
+                   trim_tail_pitch=float(d["trim_tail_pitch_rad"]), cost=float(d["cost"]),
+                   record=SolveRecord.from_json(d["record"]), verification=dict(d.get("verification", {})),
+                   settings=settings, beats=int(d["beats"]), name=d.get("name", "optimal"), info=info)
+
+
+#: keys of :meth:`PlanResult.to_json` that are not ``info``
+_PLAN_KEYS = ("name", "success", "status", "record", "beats", "duration_s", "start_altitude_m", "target_altitude_m",
+              "trim_tail_pitch_rad", "tail_pitch_schedule", "t_s", "tail_pitch_rad", "interpolation", "altitude_m",
+              "airspeed_mps", "theta_rad", "x_E_m", "final_altitude_m", "max_altitude_m", "min_altitude_m", "cost",
+              "ipopt_iterations", "solve_time_s", "build_time_s", "verification", "settings")
+
+
 class _Progress(ca.Callback):
     """IPOPT iteration callback: one line per block of iterations (iteration, objective, infeasibility)."""
 

@@ -165,3 +165,18 @@ def test_floquet_result_round_trips_through_json(paper_modes):
     for m, md in zip(paper_modes.modes, d["modes"]):
         back = Mode.from_json(md)
         assert back.period_s == m.period_s and back.multiplier == m.multiplier and back.label == m.label
+
+
+def test_the_whole_floquet_result_round_trips_through_json(paper_trim, paper_modes):
+    from ornithopter_ocp.floquet import FloquetResult
+    from ornithopter_ocp.results import to_jsonable
+
+    d = to_jsonable(paper_modes.to_json())
+    back = FloquetResult.from_json(d, orbit=paper_trim)
+    assert back.success and back.record == paper_modes.record
+    assert np.array_equal(back.multipliers, paper_modes.multipliers)
+    assert np.array_equal(back.monodromy, paper_modes.monodromy)
+    assert [m.period_s for m in back.modes] == [m.period_s for m in paper_modes.modes]
+    assert back.max_abs_multiplier == paper_modes.max_abs_multiplier
+    reloaded = FloquetResult.from_json(d)  # the trim from the JSON itself
+    assert reloaded.orbit is not None and reloaded.orbit.tail_pitch == paper_trim.tail_pitch

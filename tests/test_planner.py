@@ -126,3 +126,15 @@ def test_bad_requests_are_rejected_before_any_solve(model, paper_trim, h0, kwarg
         replay(model, paper_trim, steps_deg=(-4.0,))
     with pytest.raises(ValueError, match="intervals_per_beat"):
         PlannerSettings(intervals_per_beat=0)
+
+
+def test_a_plan_round_trips_through_json(climb):
+    from ornithopter_ocp.planner import PlanResult
+    from ornithopter_ocp.results import to_jsonable
+
+    d = to_jsonable(climb.to_json())
+    back = PlanResult.from_json(d)
+    assert back.success == climb.success and back.record == climb.record
+    assert np.array_equal(back.tail_pitch, climb.tail_pitch) and np.array_equal(back.altitude, climb.altitude)
+    assert back.settings == climb.settings and back.verification == dict(climb.verification)
+    assert to_jsonable(back.to_json()) == d
