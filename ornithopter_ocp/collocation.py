@@ -17,10 +17,21 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-__all__ = ["collocation_points", "CollocationCoefficients", "coefficients", "Transcription", "Mesh", "interpolate_nodes"]
+__all__ = ["map_threads", "collocation_points", "CollocationCoefficients", "coefficients", "Transcription", "Mesh", "interpolate_nodes"]
 
 #: threads of the mapped ODE call in MX transcriptions (a compiled right-hand side; this machine class has 2 cores)
 MAP_THREADS = 2
+
+
+def map_threads() -> int:
+    """Threads of mapped calls: ``$ORNITHOPTER_OCP_THREADS`` (1-64), else :data:`MAP_THREADS` (design-map workers
+    run with 1: the parallelism is then across the workers)."""
+    import os
+
+    try:
+        return min(64, max(1, int(os.environ.get("ORNITHOPTER_OCP_THREADS", MAP_THREADS))))
+    except ValueError:
+        return MAP_THREADS
 
 
 def collocation_points(degree: int, scheme: str) -> np.ndarray:
@@ -176,7 +187,7 @@ class Transcription:
         # collocation equations, evaluated by one mapped call of the ODE (inlined into SX; with MX, a call of
         # a compiled ODE, mapped over two threads: its Jacobian map inherits them)
         idx_col = np.array([k * (d + 1) + r for k in range(n) for r in range(1, d + 1)])
-        mapped = (lambda m: ode.map(m)) if symbolic == "SX" else (lambda m: ode.map(m, "thread", MAP_THREADS))
+        mapped = (lambda m: ode.map(m)) if symbolic == "SX" else (lambda m: ode.map(m, "thread", map_threads()))
         if self.nu:
             self.u = sym("u", self.nu * n)
             U = ca.reshape(self.u, self.nu, n)

@@ -48,8 +48,10 @@ def _client(scheduler: str, workers: int | None):
     """(client, cluster or None)."""
     distributed = _distributed()
     if scheduler == "local":
+        # one thread per worker, also inside CasADi's mapped calls: the parallelism is across the workers
         cluster = distributed.LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                                           dashboard_address=None, silence_logs=40)
+                                           dashboard_address=None, silence_logs=40,
+                                           env={"ORNITHOPTER_OCP_THREADS": "1"})
         return distributed.Client(cluster), cluster
     return distributed.Client(scheduler, timeout=30), None
 

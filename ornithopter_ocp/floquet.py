@@ -26,7 +26,7 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
-from .collocation import MAP_THREADS
+from .collocation import map_threads
 from .harmonics import AMBIGUOUS_SHARE, resolve_branch
 from .monodromy import interval_condensation, monodromy_sensitivity, product_qr, propagate_nodes
 from .record import Check, SolveRecord
@@ -332,7 +332,7 @@ def jacobian_at_nodes(system, t: np.ndarray, X: np.ndarray, p, idx: np.ndarray,
         ``df/dx(t, x, p)`` (built from the system when omitted).
     """
     jac = jac if jac is not None else _jacobian_function(system)
-    mapped = jac.map(idx.size) if system.expandable else jac.map(idx.size, "thread", MAP_THREADS)
+    mapped = jac.map(idx.size) if system.expandable else jac.map(idx.size, "thread", map_threads())
     J = np.asarray(mapped(t[idx], X[:, idx], np.asarray(p, float)), float)
     nx = system.nx
     return J.reshape(nx, idx.size, nx).transpose(1, 0, 2)
