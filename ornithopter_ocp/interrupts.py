@@ -32,13 +32,17 @@ class InterruptState:
 def interruptible():
     """Run a block that calls into CasADi; a Ctrl-C inside it ends as ``KeyboardInterrupt``.
 
-    Outside the main thread (where signal handlers cannot be installed) the block runs unguarded.
+    Outside the main thread (where signal handlers cannot be installed), and in a process that ignores
+    SIGINT, the block runs unguarded.
     """
     state = InterruptState()
     if threading.current_thread() is not threading.main_thread():
         yield state
         return
     previous = signal.getsignal(signal.SIGINT)
+    if previous is signal.SIG_IGN:  # a process that ignores SIGINT (nohup, a background job) keeps ignoring it
+        yield state
+        return
 
     def handler(signum, frame):
         state.hit = True

@@ -8,6 +8,7 @@ the sizes). The optimal manoeuvre is :func:`ornithopter_ocp.planner.plan_altitud
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -67,18 +68,33 @@ def plan_cost(t: np.ndarray, delta: np.ndarray, altitude: np.ndarray, delta_trim
     return effort + settings.rate_weight * rate_term + settings.overshoot_weight * over
 
 
-#: the earlier name of :func:`plan_cost`
+#: the earlier name of :func:`plan_cost`. Note: the earlier function summed unnormalised terms with
+#: ``ManeuverWeights``; this one is the planner's O(1) objective (means over the horizon, scaled by the
+#: bounds), so old five-argument calls now return numbers on that scale.
 cost_of = plan_cost
 
 
-def _settings(settings: PlannerSettings, old: dict) -> PlannerSettings:
-    """The earlier keyword arguments (``intervals_per_beat``, ``degree``) folded into the settings; any other
-    keyword is an error, not silently ignored."""
-    mesh = {k: old.pop(k) for k in ("intervals_per_beat", "degree") if k in old}
-    old.pop("guess", None)  # the planner makes its own initial guess (a linear-quadratic one)
+def _settings(settings: PlannerSettings, old: dict) -> tuple[PlannerSettings, dict]:
+    """The earlier keyword arguments folded into the settings: ``intervals_per_beat``, ``degree``,
+    ``delta_range_deg`` and ``rate_limit_deg_s`` map onto :class:`PlannerSettings`; ``ipopt_options`` and
+    ``raise_on_failure`` pass through; ``guess``, ``verify``, ``continuation_steps`` and ``proximal_weight`` (of
+    the earlier solve strategies) are accepted with a warning and have no effect. Returns ``(settings, passed)``;
+    any other keyword is an error, not silently ignored."""
+    changes = {k: old.pop(k) for k in ("intervals_per_beat", "degree") if k in old}
+    if "delta_range_deg" in old:
+        changes["tail_range"] = math.radians(old.pop("delta_range_deg"))
+    if "rate_limit_deg_s" in old:
+        changes["rate_limit"] = math.radians(old.pop("rate_limit_deg_s"))
+    passed = {k: old.pop(k) for k in ("ipopt_options", "raise_on_failure") if k in old}
+    dropped = [k for k in ("guess", "verify", "continuation_steps", "proximal_weight") if k in old]
+    for k in dropped:
+        old.pop(k)
+    if dropped:
+        warnings.warn(f"{dropped}: options of the earlier level-up solver, ignored by the planner (it makes its own "
+                      "initial guess and always verifies its plan)", DeprecationWarning, stacklevel=3)
     if old:
         raise TypeError(f"unexpected keyword arguments {sorted(old)}; the planner takes settings=PlannerSettings(...)")
-    return replace(settings, **mesh) if mesh else settings
+    return (replace(settings, **changes) if changes else settings), passed
 
 
 def replay(model, trim, *, steps_deg=(-4.0, 0.0), times=(7.5, 12.5), duration: float = 20.0,
@@ -122,12 +138,14 @@ def optimal_levelup(model, trim, *, target_altitude: float, duration: float = 20
                     settings: PlannerSettings = PlannerSettings(), raise_on_failure: bool = True,
                     **old) -> PlanResult:
     """The optimal manoeuvre (the earlier name of :func:`~ornithopter_ocp.planner.plan_altitude_change`)."""
-    return plan_altitude_change(model, trim, target_altitude=target_altitude, duration=duration,
-                                settings=_settings(settings, old), raise_on_failure=raise_on_failure)
+    settings, passed = _settings(settings, dict(old, raise_on_failure=raise_on_failure))
+    return plan_altitude_change(model, trim, target_altitude=target_altitude, duration=duration, settings=settings,
+                                **passed)
 
 
 def optimal_levelup_free_time(model, trim, *, durations, target_altitude: float,
                               settings: PlannerSettings = PlannerSettings(), **old) -> PlanResult:
     """The optimal manoeuvre with a free final time over whole-wingbeat ``durations`` [s]."""
+    settings, passed = _settings(settings, dict(old))
     return plan_altitude_change(model, trim, target_altitude=target_altitude, duration=float(max(durations)),
-                                settings=_settings(settings, old), free_durations=durations)
+                                settings=settings, free_durations=durations, **passed)

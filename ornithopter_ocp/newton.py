@@ -3,7 +3,10 @@
 The Jacobian comes from CasADi (exact, sparse); its sparsity pattern is fixed, so the column
 ordering of the sparse LU factorisation (SuperLU, COLAMD) is computed once per problem and reused by
 every later factorisation (``permc_spec="NATURAL"`` on the pre-permuted matrix). Steps are damped by
-a backtracking line search on ``|F|^2`` and kept inside simple bounds (fraction to the boundary).
+Deuflhard's natural monotonicity test and kept inside simple bounds (fraction to the boundary). A whole
+step that contracted tenfold keeps its factorisation for the next, simplified step (NLEQ's strategy), and
+a warm start may begin with an earlier factorisation (``lu0``) on the same condition; a step with an
+older factorisation that does not contract tenfold is not taken, and a fresh Jacobian replaces it.
 
 Nothing here knows about the problem it solves.
 """
@@ -34,7 +37,7 @@ class NewtonResult:
     residual: float  #: max |F| at z
     solve_time_s: float
     history: list = field(default_factory=list)  #: max |F| per iteration
-    lu: object = field(default=None, repr=False)  #: the last factorisation (of J at the last iterate)
+    lu: object = field(default=None, repr=False)  #: the last factorisation used (possibly of an earlier iterate)
 
 
 class SparseNewton:
@@ -87,6 +90,19 @@ class SparseNewton:
         dz = np.empty_like(y)
         dz[self._perm] = y
         return dz
+
+    def _simplified(self, z, dz, norm_dz, lu, par, w, lo, hi):
+        """A whole simplified-Newton step: ``(accepted, z_try, r_try, dz_bar, norm_bar)``, accepted when it stays
+        inside the bounds and the next correction is at most a tenth of this one."""
+        if _fraction_to_boundary(z, dz, lo, hi) < 1.0:
+            return False, None, None, None, None
+        z_try = z + dz
+        r_try = np.asarray(self.residual(z_try, par), dtype=float).ravel()
+        if not np.all(np.isfinite(r_try)):
+            return False, None, None, None, None
+        dz_bar = self.step(lu, r_try)
+        norm_bar = float(np.linalg.norm(dz_bar / w))
+        return norm_bar <= 0.1 * norm_dz or norm_bar <= 1e-12, z_try, r_try, dz_bar, norm_bar
 
     def _damped(self, z, dz, norm_dz, lam, lu, par, w, min_damping):
         """Deuflhard's damping of the step ``dz``: ``(accepted, lam, z_try, r_try, dz_bar, norm_bar)``."""
@@ -182,14 +198,20 @@ class SparseNewton:
                     status = "non-finite step"
                     break
                 norm_dz = float(np.linalg.norm(dz / w))
-                lam = min(1.0, 2.0 * lam, _fraction_to_boundary(z, dz, lo, hi))
-                accepted, lam, z_try, r_try, dz_bar, norm_bar = self._damped(z, dz, norm_dz, lam, lu, par, w,
-                                                                             min_damping)
-                if not accepted:
-                    if dz_next is not None:  # the old factorisation no longer contracts: a fresh Jacobian
+                if dz_next is not None:
+                    # a step with an older factorisation is taken only whole and only if it contracts tenfold;
+                    # otherwise z stays where it is and a fresh Jacobian is taken there
+                    accepted, z_try, r_try, dz_bar, norm_bar = self._simplified(z, dz, norm_dz, lu, par, w, lo, hi)
+                    if not accepted:
                         dz_next, J, lam = None, None, 1.0
                         history.pop()
                         continue
+                    lam = 1.0
+                else:
+                    lam = min(1.0, 2.0 * lam, _fraction_to_boundary(z, dz, lo, hi))
+                    accepted, lam, z_try, r_try, dz_bar, norm_bar = self._damped(z, dz, norm_dz, lam, lu, par, w,
+                                                                                 min_damping)
+                if not accepted:
                     status = "damping failed (the Newton iteration does not contract from this start)"
                     break
                 z, r, J = z_try, r_try, None

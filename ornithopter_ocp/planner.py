@@ -144,6 +144,7 @@ class PlanResult:
                 "build_time_s": self.record.build_time_s, "verification": dict(self.verification),
                 "settings": {"intervals_per_beat": s.intervals_per_beat, "degree": s.degree,
                              "tail_range_deg": math.degrees(s.tail_range), "rate_limit_deg_s": math.degrees(s.rate_limit),
+                             "tail_range_rad": s.tail_range, "rate_limit_rad_s": s.rate_limit,
                              "altitude_scale_m": s.altitude_scale, "rate_weight": s.rate_weight,
                              "overshoot_weight": s.overshoot_weight}, **dict(self.info)}
 
@@ -159,8 +160,8 @@ class PlanResult:
         """
         st = d["settings"]
         settings = PlannerSettings(intervals_per_beat=int(st["intervals_per_beat"]), degree=int(st["degree"]),
-                                   tail_range=math.radians(st["tail_range_deg"]),
-                                   rate_limit=math.radians(st["rate_limit_deg_s"]),
+                                   tail_range=float(st.get("tail_range_rad", math.radians(st["tail_range_deg"]))),
+                                   rate_limit=float(st.get("rate_limit_rad_s", math.radians(st["rate_limit_deg_s"]))),
                                    altitude_scale=float(st["altitude_scale_m"]), rate_weight=float(st["rate_weight"]),
                                    overshoot_weight=float(st["overshoot_weight"]))
         a = lambda k: np.asarray(d[k], float)  # noqa: E731

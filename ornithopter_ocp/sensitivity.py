@@ -88,7 +88,9 @@ def _answers(model, trim) -> dict:
     return {"tail_pitch_deg": math.degrees(trim.tail_pitch), "mean_airspeed_mps": trim.means["airspeed"],
             "mean_alpha_deg": math.degrees(trim.means["alpha"]),
             "phugoid_period_s": ph.period_s if ph else None, "phugoid_damping": ph.damping_ratio if ph else None,
-            "short_period_s": sp.period_s if sp else None, "short_period_damping": sp.damping_ratio if sp else None}
+            "short_period_s": sp.period_s if sp else None, "short_period_damping": sp.damping_ratio if sp else None,
+            # a real negative multiplier: the "period" is two wingbeats by construction, not a free frequency
+            "short_period_real_negative": bool(sp and abs(sp.multiplier.imag) < 1e-12 and sp.multiplier.real < 0)}
 
 
 def _trim_like(model, base, altitude):

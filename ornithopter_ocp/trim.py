@@ -18,6 +18,7 @@ of attack (the caller's, else speeds derived from the vehicle's wing loading), f
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 
 import numpy as np
@@ -221,7 +222,7 @@ class TrimProblem:
         return dict(zip(self.targets, tv.tolist()))
 
     def _start(self, altitude: float) -> np.ndarray:
-        if isinstance(altitude, bool) or not isinstance(altitude, (int, float, np.floating)) or not math.isfinite(altitude):
+        if isinstance(altitude, bool) or not isinstance(altitude, numbers.Real) or not math.isfinite(altitude):
             raise ValueError(f"altitude = {altitude!r}; expected a finite altitude [m]")
         pos = self.model.position_start(altitude)
         return np.array([pos[n] for n in self.cache.system.description.cyclic])

@@ -138,3 +138,18 @@ def test_a_plan_round_trips_through_json(climb):
     assert np.array_equal(back.tail_pitch, climb.tail_pitch) and np.array_equal(back.altitude, climb.altitude)
     assert back.settings == climb.settings and back.verification == dict(climb.verification)
     assert to_jsonable(back.to_json()) == d
+
+
+def test_the_earlier_keywords_map_onto_the_settings_or_warn(model, paper_trim, h0):
+    import warnings
+
+    from ornithopter_ocp.maneuver import _settings
+
+    s, passed = _settings(PlannerSettings(), {"delta_range_deg": 8.0, "rate_limit_deg_s": 20.0, "ipopt_options": {},
+                                              "raise_on_failure": False})
+    assert s.tail_range == pytest.approx(D(8.0)) and s.rate_limit == pytest.approx(D(20.0))
+    assert passed == {"ipopt_options": {}, "raise_on_failure": False}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _settings(PlannerSettings(), {"verify": False, "continuation_steps": 3})
+    assert any("ignored by the planner" in str(w.message) for w in caught)

@@ -18,6 +18,14 @@ from ornithopter_ocp.interrupts import interruptible
 from ornithopter_ocp.solver import NlpSolver
 
 
+@pytest.fixture(autouse=True)
+def _sigint_raises():
+    """Ctrl-C raises KeyboardInterrupt here even when the test run itself ignores SIGINT (a background job)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def _fn(name="probe_fn", c=3.0):
     x = ca.SX.sym("x", 3)
     return ca.Function(name, [x], [ca.vertcat(ca.sin(x[0]) * x[1], c * x[2] ** 2)], ["x"], ["y"])
@@ -28,6 +36,15 @@ def _eval(cf):
 
 
 # ---- Ctrl-C -------------------------------------------------------------------------------------------------
+
+def test_a_process_that_ignores_sigint_keeps_ignoring_it_inside_the_guard():
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with interruptible():
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(10_000):
+            pass
+    assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+
 
 def test_a_sigint_in_a_guarded_block_is_a_keyboard_interrupt():
     with pytest.raises(KeyboardInterrupt):
@@ -247,7 +264,7 @@ def test_ctrl_c_at_a_random_moment_of_a_trim_stops_within_a_second(model, delay)
     t0 = time.perf_counter()
     try:
         with pytest.raises(KeyboardInterrupt):
-            for _ in range(50):  # enough work to outlast the delay
+            while time.perf_counter() - t0 < delay + 5.0:  # enough work to outlast the delay, bounded
                 oo.trim(model, free=("tail_pitch", "frequency"),
                         targets={"mean_airspeed": 60.0, "mean_climb_rate": 0.0}, altitude=10.5,
                         raise_on_failure=False)
@@ -296,8 +313,9 @@ def test_ctrl_c_inside_the_planner_stops_it_and_tries_nothing_else(model, paper_
     timer = threading.Timer(0.1, kick)
     timer.start()
     try:
+        t0 = time.perf_counter()
         with pytest.raises(KeyboardInterrupt):
-            for _ in range(20):
+            while time.perf_counter() - t0 < 10.0:
                 planner.solve(h0 + 0.5, warm=False, verify=False)
     finally:
         timer.cancel()

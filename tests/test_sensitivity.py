@@ -28,7 +28,7 @@ def test_less_downwash_needs_more_tail_pitch(band):
     row = band.rows[0]
     assert row.success, row.reason
     assert row.values["tail_pitch_deg"] > band.baseline.values["tail_pitch_deg"] + 0.5
-    assert set(row.values) == set(QUANTITIES)
+    assert set(QUANTITIES) <= set(row.values)
 
 
 @pytest.mark.slow  # a trim that fails from every start takes about 40 s

@@ -147,8 +147,8 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
         then loaded from their files).
     """
     stream = stream or sys.stdout
+    check_output_folder(out)  # before Path(''), which would be the current folder
     out = Path(out)
-    check_output_folder(out)
     scen = load_scenario(scenario, quick=quick)
     if config is not None:
         from dataclasses import replace
@@ -167,6 +167,7 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
     for stage in plan:
         if stage.load is not None:
             ctx.loaders[stage.name] = stage.load
+    chosen = None if only is None else set(only)
     if only is not None:
         only = _with_needs(plan, only)
     for i, stage in enumerate(plan, start=1):
@@ -175,7 +176,9 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
         prefix = f"[{i}/{len(plan)}] {stage.name}"
         if only is not None and stage.name not in only:
             continue
-        if not force and _up_to_date(out, rec, key, stage.files, say):
+        # --force reruns the chosen stages; the stages they need still only run when not up to date
+        forced = force and (chosen is None or stage.name in chosen)
+        if not forced and _up_to_date(out, rec, key, stage.files, say):
             say(f"{prefix}: up to date (skipped; --force reruns)")
             if rec.get("exit_code", 0):
                 code = 2

@@ -43,7 +43,7 @@ def _sensitivity(ctx: StudyContext) -> StageResult:
 
 def _why(reason: str) -> str:
     """The reason a variant was not trimmed, short enough for a table cell (whole clauses only)."""
-    text = reason.replace("|", "/").split(" (the Newton")[0]
+    text = reason.replace("|", "/").split(" (")[0]
     if len(text) <= 90:
         return text
     clauses = text.split("; ")
@@ -83,11 +83,14 @@ def report_lines(out) -> list[str]:
         if not r["success"]:
             lines.append(f"| {r['group']}: {r['label']} | not trimmed | | | | | {_why(r['reason'])} |")
             continue
-        moves = (f"short period {_toward(b['short_period_s'], r['short_period_s'], paper.get('short_period_s'))}, "
-                 f"phugoid {_toward(b['phugoid_period_s'], r['phugoid_period_s'], paper.get('phugoid_period_s'))}")
+        locked = r.get("short_period_real_negative", False)
+        sp_move = ("short period: real negative multiplier (two wingbeats), not comparable" if locked else
+                   f"short period {_toward(b['short_period_s'], r['short_period_s'], paper.get('short_period_s'))}")
+        moves = f"{sp_move}, phugoid {_toward(b['phugoid_period_s'], r['phugoid_period_s'], paper.get('phugoid_period_s'))}"
+        sp_cell = f"{_fmt(r['short_period_s'])}{' (real mu < 0)' if locked else ''} ({_fmt(r['short_period_damping'])})"
         lines.append(f"| {r['group']}: {r['label']} | {_fmt(r['tail_pitch_deg'])} | {_fmt(r['mean_airspeed_mps'])} | "
                      f"{_fmt(r['mean_alpha_deg'])} | {_fmt(r['phugoid_period_s'])} ({_fmt(r['phugoid_damping'])}) | "
-                     f"{_fmt(r['short_period_s'])} ({_fmt(r['short_period_damping'])}) | {moves} |")
+                     f"{sp_cell} | {moves} |")
     return lines + [""]
 
 
