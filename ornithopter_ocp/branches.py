@@ -12,7 +12,9 @@ search, so that branches not connected to the first are followed too.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 
@@ -39,10 +41,19 @@ class BranchPoint:
     period_s: float
     max_abs_multiplier: float
     stable: bool
+    branch: int = 0  #: which continued branch (points of different branches are not connected)
+    orbit: Any = field(default=None, compare=False, repr=False)  #: (s, X, period) of the orbit, for warm starts
 
     def to_json(self, parameter: str) -> dict:
-        """``{tail_pitch_rad, value, mean_airspeed_mps, mean_climb_rate_mps, x0, p, period_s, max_abs_multiplier, stable}``."""
-        return {"parameter": parameter, "value": self.value, "tail_pitch_rad": self.tail_pitch,
+        """``{tail_pitch_rad, value, mean_airspeed_mps, mean_climb_rate_mps, x0, p, period_s, max_abs_multiplier,
+        stable, branch}``.
+
+        Parameters
+        ----------
+        parameter : str
+            The continued parameter's name.
+        """
+        return {"parameter": parameter, "branch": self.branch, "value": self.value, "tail_pitch_rad": self.tail_pitch,
                 "mean_airspeed_mps": self.mean_airspeed, "mean_climb_rate_mps": self.mean_climb_rate, "x0": self.x0,
                 "p": self.p, "period_s": self.period_s, "max_abs_multiplier": self.max_abs_multiplier,
                 "stable": self.stable}
@@ -102,10 +113,12 @@ def _point(model, system, pt, mesh, parameter: str) -> BranchPoint:
     npar = len(model.param_names)
     return BranchPoint(value=pt.value, mean_airspeed=means["airspeed"], mean_climb_rate=means["climb_rate"],
                        x0=pt.X[:, 0].copy(), p=pt.p[:npar].copy(), tail_pitch=float(pt.p[d.index("params", "tail_pitch")]),
-                       period_s=pt.period, max_abs_multiplier=mx, stable=bool(mx < 1.0))
+                       period_s=pt.period, max_abs_multiplier=mx, stable=bool(mx < 1.0),
+                       orbit=(np.asarray(pt.s, float), np.asarray(pt.X, float), float(pt.period)))
 
 
-def _refine_trim(model, parameter, a: BranchPoint, b: BranchPoint, altitude: float) -> TrimResult | None:
+def _refine_trim(model, parameter, a: BranchPoint, b: BranchPoint, altitude: float,
+                 mesh: Mesh = TRIM_MESH) -> TrimResult | None:
     """The level trim between two branch points whose climb rates have opposite signs."""
     w = abs(a.mean_climb_rate) / (abs(a.mean_climb_rate) + abs(b.mean_climb_rate))
     value = a.value + w * (b.value - a.value)
@@ -118,8 +131,16 @@ def _refine_trim(model, parameter, a: BranchPoint, b: BranchPoint, altitude: flo
         p[model.param_names.index(parameter)] = value
     prob = TrimProblem(model, free=(parameter,), targets=("mean_climb_rate",))
     speed = base.mean_airspeed
-    r = prob.solve([0.0], p=p, tail_pitch=tail, altitude=altitude, guess_speed=speed,
-                   guess_alpha=math.atan2(base.x0[4], base.x0[3]), raise_on_failure=False)
+    d = model.description
+    alpha = math.atan2(base.x0[d.index("states", "w")], base.x0[d.index("states", "u")])
+    guess = None
+    if base.orbit is not None:  # warm from the branch's own orbit: the trim on this branch, not another one
+        s_nodes, X, period = base.orbit
+        theta = np.concatenate([p, [tail]])  # the system's parameters: the model's, then the tail pitch
+        guess = SimpleNamespace(X=X, t=s_nodes * period, period_s=period, mesh=mesh, free=(), z=None,
+                                orbit=SimpleNamespace(p=theta), tail_pitch=tail)
+    r = prob.solve([0.0], p=p, tail_pitch=tail, altitude=altitude, guess=guess, guess_speed=speed,
+                   guess_alpha=alpha, raise_on_failure=False)
     return r if r.success else None
 
 
@@ -170,9 +191,11 @@ def branches(model, *, parameter: str = "tail_pitch", lower: float, upper: float
         guess = NodeGuess(s=seed.t / seed.period_s, X=seed.X, p=seed.orbit.p, period=seed.period_s, mesh=seed.mesh)
         pts = continue_branch(cache, guess, parameter, mesh=mesh, p=seed.orbit.p, start=st, lower=lower, upper=upper,
                               step=step, callback=progress)
-        bp = [_point(model, system, pt, mesh, parameter) for pt in pts]
+        bp = [replace(_point(model, system, pt, mesh, parameter), branch=len(raw)) for pt in pts]
         raw.append(bp)
-        points += bp
+        # the continuation steps once past each end (to bracket a trim at the edge): reported are the orbits
+        # within the range
+        points += [b for b in bp if lower <= b.value <= upper]
     folds, trims = [], []
     for bp in raw:
         for a, b, c in zip(bp, bp[1:], bp[2:]):
@@ -180,7 +203,7 @@ def branches(model, *, parameter: str = "tail_pitch", lower: float, upper: float
                 folds.append(b)
         for a, b in zip(bp, bp[1:]):
             if a.mean_climb_rate * b.mean_climb_rate < 0 and lower <= min(a.value, b.value) <= upper:
-                r = _refine_trim(model, parameter, a, b, altitude)
+                r = _refine_trim(model, parameter, a, b, altitude, mesh)
                 if r is None or any(abs(r.means["airspeed"] - t.trim.means["airspeed"]) < 1e-3 for t in trims):
                     continue
                 fq = floquet(model, r)

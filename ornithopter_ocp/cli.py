@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from . import __version__
 from .cli_parsers import add_subcommands
@@ -56,9 +57,15 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = build_parser()
     args = parser.parse_args(argv)
+
+    def show(message, category, filename, lineno, file=None, line=None):  # one line, no source listing
+        print(f"ornithopter-ocp {args.command}: warning: {message}", file=sys.stderr)
+
     try:
         check_args(args)
-        return HANDLERS[args.command](args)
+        with warnings.catch_warnings():
+            warnings.showwarning = show
+            return HANDLERS[args.command](args)
     except (ConfigError, ValueError, TypeError, SolverError) as exc:
         print(f"ornithopter-ocp {args.command}: error: {exc}", file=sys.stderr)
         return 2

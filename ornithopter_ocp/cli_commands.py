@@ -52,6 +52,15 @@ def check_args(args) -> None:
             lo, hi, n = v
             if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi) or n != int(n) or not 1 <= n <= 10_000:
                 raise ValueError(f"{_flag(rng)} {v}; expected START <= STOP and an integer COUNT in [1, 10000]")
+    for lo_name, hi_name in (("from_deg", "to_deg"), ("from_value", "to_value")):
+        lo, hi = getattr(args, lo_name, None), getattr(args, hi_name, None)
+        if lo is not None and hi is not None and not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            flags = ("--from-deg", "--to-deg") if lo_name == "from_deg" else ("--from", "--to")
+            raise ValueError(f"{flags[0]} {lo:g} {flags[1]} {hi:g}; expected finite values with {flags[0]} < {flags[1]}")
+    if getattr(args, "case", None) == "paper" and getattr(args, "speed", None) is not None \
+            and getattr(args, "command", "") in ("trim", "modes"):
+        raise ValueError(f"--speed {args.speed:g} with --case paper; the paper case's airspeed is its outcome: "
+                         "--speed sets the level cruise, --case level")
     if getattr(args, "out", None) is not None:
         from .study.reproduce import check_output_folder
 

@@ -122,7 +122,8 @@ def _trims(sub, fmt):
                             help="mean airspeeds [m/s] (default: scenario)")
         if name == "calibrate":
             tp.add_argument("--write", type=Path, default=None, metavar="FILE",
-                            help="store the calibrated twist phase and mass-centre x in this vehicle file")
+                            help="store the calibrated twist phase and mass-centre x in this existing vehicle "
+                                 "file (a copy of problems/cybird_p1.toml, say); never the installed package's own")
 
 
 def _levelup(sub, fmt):

@@ -121,6 +121,10 @@ def replay(model, trim, *, steps_deg=(-4.0, 0.0), times=(7.5, 12.5), duration: f
         raise ValueError("trim is not verified (success=False); expected a verified trim to replay from")
     if len(steps_deg) != len(times):
         raise ValueError(f"steps_deg = {steps_deg} for times = {times}; expected one step per time")
+    late = [float(t) for t in times if t >= duration]
+    if late:
+        warnings.warn(f"replay: tail steps at {late} s lie at or beyond the {duration:g} s duration and are not "
+                      "flown (the scenario's step times are the paper's, for its 20 s manoeuvre)", stacklevel=2)
     d = model.description
     d0 = trim.tail_pitch
     sched = TailSchedule.steps(d0, times, [d0 + math.radians(s) for s in steps_deg])

@@ -419,6 +419,10 @@ def test_any_plausible_length_mass_or_property_is_accepted_unchanged(where, frac
     data[section][key] = value
     if (section, key) in _PART_MASSES:
         _with_consistent_total(data)
+        t_lo, t_hi = SCHEMA["vehicle"]["total_mass_kg"][2]
+        total = data["vehicle"]["total_mass_kg"]
+        if not t_lo <= total <= t_hi:  # a part at the top of its range makes the sum implausible: widen it
+            data.setdefault("limits", {})["vehicle.total_mass_kg"] = [min(t_lo, total), max(t_hi, 2 * total)]
     v = vehicle_from_dict(data)
     field = re.sub(r"(_kg_m3|_m2_s|_kg|_m)$", "", key)
     assert getattr(getattr(v, section), field) == value

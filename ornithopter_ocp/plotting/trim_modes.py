@@ -83,6 +83,8 @@ def plot_branches(result, axes=None):
     stable = np.array([p.stable for p in pts])
     for ax, y, lab in ((axes[0], climb, "mean climb rate [m/s]"), (axes[1], speed, "mean airspeed [m/s]")):
         for k in range(len(pts) - 1):
+            if getattr(pts[k], "branch", 0) != getattr(pts[k + 1], "branch", 0):
+                continue  # another branch: not connected
             ax.plot(x[k:k + 2], y[k:k + 2], "-" if stable[k] and stable[k + 1] else "--", color="C0", lw=1.4)
         for f in result.folds:
             ax.plot(f.value * scale, f.mean_climb_rate if ax is axes[0] else f.mean_airspeed, "ks", ms=7, mfc="none")
