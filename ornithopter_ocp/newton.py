@@ -94,7 +94,7 @@ class SparseNewton:
     def _simplified(self, z, dz, norm_dz, lu, par, w, lo, hi):
         """A whole simplified-Newton step: ``(accepted, z_try, r_try, dz_bar, norm_bar)``, accepted when it stays
         inside the bounds and the next correction is at most a tenth of this one."""
-        if _fraction_to_boundary(z, dz, lo, hi) < 1.0:
+        if not np.all(np.isfinite(dz)) or _fraction_to_boundary(z, dz, lo, hi) < 1.0:
             return False, None, None, None, None
         z_try = z + dz
         r_try = np.asarray(self.residual(z_try, par), dtype=float).ravel()
@@ -192,11 +192,11 @@ class SparseNewton:
                         status = f"singular Jacobian ({exc})"
                         break
                     dz = self.step(lu, r)
+                    if not np.all(np.isfinite(dz)):
+                        status = "non-finite step"
+                        break
                 else:
                     dz = dz_next
-                if not np.all(np.isfinite(dz)):
-                    status = "non-finite step"
-                    break
                 norm_dz = float(np.linalg.norm(dz / w))
                 if dz_next is not None:
                     # a step with an older factorisation is taken only whole and only if it contracts tenfold;
