@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 
 from .codegen import function_key
-from .dynamics import PARAM_NAMES, PARAM_UNITS, STATE_NAMES, Model, _rot, build_model, describe
+from .dynamics import PARAM_NAMES, PARAM_UNITS, Model, build_model, describe
 from .model import ModelDescription, Variable
 from .vehicle import Vehicle, vehicle_from_dict
 from .vehicle_schema import LIMIT_KEYS, LIMITED_KEYS, SCHEMA, ConfigError
@@ -221,81 +221,18 @@ def build_design_model(vehicle: Vehicle, keys=()) -> Model:
     if not geo:
         return build_model(vehicle)
     from .aero.common import strips_of
-    from .aero.extended import extended_wing_loads
-    from .aero.tables import normal_force_interpolant
-    from .aero.tail_body import body_loads, tail_loads
+    from .equations import flight_functions
     from .kinematics import SINUSOID
-    from .mass import mass_properties_expr, parts
 
     schedule = SINUSOID
     extra = ca.SX.sym("design", len(geo))
     changes: dict = {}
     for i, k in enumerate(geo):
         changes.setdefault(k.section, {})[k.field] = extra[i]
-    sv = vehicle.replace(**changes)  # the vehicle with symbolic fields
-    t, x, u = ca.SX.sym("t"), ca.SX.sym("x", 6), ca.SX.sym("u", 1)
-    p0 = ca.SX.sym("p", len(PARAM_NAMES))
-    p = ca.vertcat(p0, extra)
-    f, amp, tw, psi, inc, xcg = (p0[PARAM_NAMES.index(n)] for n in PARAM_NAMES)
-    theta, ub, wb, q = (x[STATE_NAMES.index(n)] for n in ("theta", "u", "w", "q"))
-    delta = u[0]
-    g = sv.air.gravity
-
-    # --- Lagrangian in the generalised coordinates of the hinge (as dynamics.build_model) ----------
-    qg, qd = ca.SX.sym("qg", 3), ca.SX.sym("qd", 3)
-    v_body = ca.mtimes(_rot(qg[2]).T, qd[0:2])
-    phi, phid = schedule.angle(t, f, amp, 0), schedule.angle(t, f, amp, 1)
-    kinetic, potential = 0.0, 0.0
-    for part in parts(sv, phi, delta, xcg):
-        rx, ry, rz = part.position
-        rel = [ca.jacobian(c_, t) * 1.0 if isinstance(c_, ca.SX) else 0.0 for c_ in (rx, ry, rz)]
-        vx, vy, vz = v_body[0] + qd[2] * rz + rel[0], rel[1], v_body[1] - qd[2] * rx + rel[2]
-        kinetic += 0.5 * part.mass * (vx**2 + vy**2 + vz**2)
-        kinetic += 0.5 * part.pitch_inertia * qd[2] ** 2 + 0.5 * part.roll_inertia * phid**2
-        potential += -part.mass * g * (qg[1] - rx * ca.sin(qg[2]) + rz * ca.cos(qg[2]))
-    lag = kinetic - potential
-    dl_dqd = ca.gradient(lag, qd)
-    mass_matrix = ca.jacobian(dl_dqd, qd)
-    rest = ca.gradient(lag, qg) - ca.mtimes(ca.jacobian(dl_dqd, qg), qd) - ca.jacobian(dl_dqd, t)
-
-    # --- aerodynamic generalised forces ------------------------------------------------------------
-    cn = normal_force_interpolant(vehicle.aero.normal_force_coefficient_90)
-    wing = extended_wing_loads(sv, strips_of(vehicle), schedule, t, ub, wb, q, f, amp, tw, psi, inc,
-                               lumping="strips", cn_table=cn)
-    tail = tail_loads(sv, ub, wb, q, delta, cn_table=cn)
-    body = body_loads(sv, ub, wb, q, xcg)
-    fxb = wing["force_x"] + tail["force_x"] + body["force_x"]
-    fzb = wing["force_z"] + tail["force_z"] + body["force_z"]
-    moment = wing["moment"] + tail["moment"] + body["moment"]
-    aero_out = [fxb, fzb, moment, wing["lift"], wing["thrust"], wing["power"], tail["alpha"]]
-
-    # --- substitute the state ----------------------------------------------------------------------
-    R_x = _rot(theta)
-    qd_x = ca.vertcat(ca.mtimes(R_x, ca.vertcat(ub, wb)), q)
-    subs_from, subs_to = ca.vertcat(qg, qd), ca.vertcat(x[0:3], qd_x)
-    M_x = ca.substitute(mass_matrix, subs_from, subs_to)
-    rest_x = ca.substitute(rest, subs_from, subs_to)
-    qdd = ca.solve(M_x, rest_x + ca.vertcat(ca.mtimes(R_x, ca.vertcat(fxb, fzb)), moment))
-    dRT = ca.jacobian(ca.vec(R_x.T), theta).reshape((2, 2))
-    uw_dot = ca.mtimes(R_x.T, qdd[0:2]) + q * ca.mtimes(dRT, qd_x[0:2])
-    xdot = ca.vertcat(qd_x[0], qd_x[1], q, uw_dot[0], uw_dot[1], qdd[2])
-
-    names_in = ["t", "x", "u", "p"]
-    rhs = ca.Function("rhs", [t, x, u, p], [xdot], names_in, ["xdot"], {"cse": True})
-    aero = ca.Function("aero", [t, x, u, p], aero_out, names_in,
-                       ["force_x", "force_z", "moment", "wing_lift", "wing_thrust", "wing_power", "tail_alpha"])
-    airspeed, alpha = ca.sqrt(ub**2 + wb**2), ca.atan2(wb, ub)
-    outputs = ca.Function("outputs", [t, x, u, p], [airspeed, alpha, theta - alpha, -x[1], -qd_x[1], aero_out[5]],
-                          names_in, ["airspeed", "alpha", "flight_path_angle", "altitude", "climb_rate", "power"])
-    y = ca.vertcat(airspeed, alpha, theta - alpha, -x[1], -qd_x[1], aero_out[5], theta)
-    flow = ca.Function("flow", [t, x, u, p], [xdot, y], names_in, ["xdot", "y"], {"cse": True})
-    xc, zc, inertia = mass_properties_expr(sv, phi, 0.0, xcg)
-    mass_fn = ca.Function("mass", [t, p], [xc, zc, inertia], ["t", "p"], ["x_cg", "z_cg", "pitch_inertia"])
-    gm = ca.substitute(dl_dqd, subs_from, subs_to)
-    cg_rel = ca.mtimes(R_x, ca.vertcat(xc, zc))
-    h_cg = gm[2] - (cg_rel[1] * gm[0] - cg_rel[0] * gm[1])
-    momentum = ca.Function("momentum", [t, x, p], [gm[0:2], h_cg, x[0:2] + cg_rel], ["t", "x", "p"],
-                           ["linear", "angular_cg", "cg_inertial"])
+    sv = vehicle.replace(**changes)  # the vehicle with symbolic fields: the same derivation as build_model
+    fns = flight_functions(vehicle, symbolic=sv, extra=extra, schedule=schedule)
+    rhs, aero, outputs, mass_fn, momentum, flow = (fns[k] for k in ("rhs", "aero", "outputs", "mass", "momentum",
+                                                                     "flow"))
     fl = vehicle.flapping
     default_p = np.array([fl.frequency, fl.amplitude, fl.twist_amplitude, fl.twist_phase, vehicle.wing.incidence,
                           vehicle.body.mass_centre_x] + [k.value_of(vehicle) for k in geo], float)
