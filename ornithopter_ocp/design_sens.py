@@ -32,6 +32,7 @@ import scipy.linalg
 import scipy.sparse.linalg
 
 from .collocation import coefficients
+from .monodromy import condensation_blocks
 
 __all__ = ["TrimSensitivity", "trim_sensitivity", "bvp_of", "monodromy_derivative", "multiplier_derivatives",
            "gradient_check", "verify_design", "LEVEL_FREE", "LEVEL_TARGETS"]
@@ -153,13 +154,7 @@ def monodromy_derivative(A, dAs, mesh, period: float, dperiods) -> tuple[np.ndar
     cf = coefficients(mesh.degree, mesh.scheme)
     n, d, nx = mesh.intervals, mesh.degree, A.shape[1]
     eye = np.eye(nx)
-    base, b = np.zeros((d * nx, d * nx)), np.zeros((d * nx, nx))
-    for r in range(1, d + 1):
-        rows = slice((r - 1) * nx, r * nx)
-        b[rows] = -cf.C[0, r] * eye
-        for j in range(1, d + 1):
-            base[rows, (j - 1) * nx:j * nx] = cf.C[j, r] * eye
-    Dr = np.hstack([cf.D[j] * eye for j in range(1, d + 1)])
+    base, b, Dr = condensation_blocks(cf, nx)
     hT = period / n
     phi = np.eye(nx)
     dphis = [np.zeros((nx, nx)) for _ in dAs]

@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import coefficients
+from .monodromy import condensation_blocks
 
 __all__ = ["IntervalMaps", "interval_maps", "beat_map"]
 
@@ -69,14 +70,7 @@ def interval_maps(model, trim) -> IntervalMaps:
     nx, nu = A.shape[1], B.shape[2]
     h = trim.period_s / n
     eye = np.eye(nx)
-    base = np.zeros((d * nx, d * nx))
-    b = np.zeros((d * nx, nx))
-    for r in range(1, d + 1):
-        rows = slice((r - 1) * nx, r * nx)
-        b[rows] = -cf.C[0, r] * eye
-        for j in range(1, d + 1):
-            base[rows, (j - 1) * nx:j * nx] = cf.C[j, r] * eye
-    Dr = np.hstack([cf.D[j] * eye for j in range(1, d + 1)])
+    base, b, Dr = condensation_blocks(cf, nx)
     Phi, G0, G1 = [], [], []
     for k in range(n):
         M = base.copy()

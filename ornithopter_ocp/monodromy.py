@@ -63,6 +63,30 @@ def monodromy_sensitivity(ode: ca.Function, x0, p, t0: float, period: float, *, 
     return np.array(phi), np.array(xe).ravel()
 
 
+def condensation_blocks(cf, nx: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The constant parts of one interval's linear collocation system in the node states X_1..X_d:
+    ``base`` (sum_j C_jr X_j, (d nx) x (d nx)), ``b`` (the start's column, -C_0r) and ``Dr`` (the end
+    value's row, sum_j D_j X_j), for the coefficients ``cf`` of :func:`~ornithopter_ocp.collocation.coefficients`.
+
+    Parameters
+    ----------
+    cf : CollocationCoefficients
+        Coefficients of the scheme and degree.
+    nx : int
+        States.
+    """
+    d = cf.C.shape[0] - 1
+    eye = np.eye(nx)
+    base = np.zeros((d * nx, d * nx))
+    b = np.zeros((d * nx, nx))
+    for r in range(1, d + 1):
+        rows = slice((r - 1) * nx, r * nx)
+        b[rows] = -cf.C[0, r] * eye
+        for j in range(1, d + 1):
+            base[rows, (j - 1) * nx:j * nx] = cf.C[j, r] * eye
+    return base, b, np.hstack([cf.D[j] * eye for j in range(1, d + 1)])
+
+
 def interval_condensation(A_nodes: np.ndarray, intervals: int, degree: int, scheme: str,
                           period: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Interval transition matrices of the linearised collocation equations, and each interval's
@@ -88,15 +112,7 @@ def interval_condensation(A_nodes: np.ndarray, intervals: int, degree: int, sche
     nx = A_nodes.shape[1]
     hT = period / n
     eye = np.eye(nx)
-    # the constant part of the interval system: sum_j C_jr X_j, and the start's column b
-    base = np.zeros((d * nx, d * nx))
-    b = np.zeros((d * nx, nx))
-    for r in range(1, d + 1):
-        rows = slice((r - 1) * nx, r * nx)
-        b[rows] = -cf.C[0, r] * eye
-        for j in range(1, d + 1):
-            base[rows, (j - 1) * nx:j * nx] = cf.C[j, r] * eye
-    Dr = np.hstack([cf.D[j] * eye for j in range(1, d + 1)])
+    base, b, Dr = condensation_blocks(cf, nx)
     mats, Ys = [], []
     for k in range(n):
         M = base.copy()
