@@ -63,7 +63,10 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         check_args(args)
-        with warnings.catch_warnings():
+        from .interrupts import interruptible
+
+        # a command-wide guard: an interrupt that a solver swallowed still ends the command as interrupted
+        with warnings.catch_warnings(), interruptible():
             warnings.showwarning = show
             return HANDLERS[args.command](args)
     except (ConfigError, ValueError, TypeError, SolverError) as exc:

@@ -32,8 +32,10 @@ class InterruptState:
 def interruptible():
     """Run a block that calls into CasADi; a Ctrl-C inside it ends as ``KeyboardInterrupt``.
 
-    Outside the main thread (where signal handlers cannot be installed), and in a process that ignores
-    SIGINT, the block runs unguarded.
+    Guards nest: an interrupt inside an inner guard is also noted by the enclosing ones, so that an outer
+    guard (a whole trim, a CLI command) still ends as ``KeyboardInterrupt`` if a solver swallowed it, at its
+    next :meth:`InterruptState.check` or when it exits. Outside the main thread (where signal handlers cannot
+    be installed), and in a process that ignores SIGINT, the block runs unguarded.
     """
     state = InterruptState()
     if threading.current_thread() is not threading.main_thread():
@@ -44,9 +46,15 @@ def interruptible():
         yield state
         return
 
+    outer = getattr(previous, "interrupt_state", None)  # an enclosing guard: it learns of the interrupt too
+
     def handler(signum, frame):
         state.hit = True
+        if outer is not None:
+            outer.hit = True
         raise KeyboardInterrupt
+
+    handler.interrupt_state = state
 
     signal.signal(signal.SIGINT, handler)
     try:

@@ -23,6 +23,7 @@ import warnings
 
 import numpy as np
 
+from .interrupts import interruptible
 from .bvp import NodeGuess
 from .collocation import Mesh
 from .refine import PERIODICITY_TOL, ProblemCache, solve_verified
@@ -281,23 +282,26 @@ class TrimProblem:
         start = self._start(altitude)
         kw = dict(mesh=self.mesh, p=theta, start=start, targets=targets, tol=tol, verify=check, free=self.free,
                   objective=self.objective, ipopt_options=self.ipopt_options)
-        res, used = None, {}
-        if guess is not None:
-            res = solve_verified(self.cache, self._warm_guess(guess, theta, altitude), **kw)
-            used = {"warm_start": 1.0}
-        starts = cold_starts(self.model, guess_speed, guess_alpha)
-        if res is None or not res.record.converged:
-            for k, (speed, alpha) in enumerate(starts):
-                # IPOPT backs Newton up from the caller's own start only: the other starts are cheap Newton
-                # attempts, so that an impossible trim fails in seconds
-                res = solve_verified(self.cache, cold_guess(self.model, theta, speed, alpha, altitude),
-                                     coarse=COARSE_MESH, fallback=k == 0, **kw)
-                used = {"airspeed": speed, "alpha": alpha, "tail_pitch": float(theta[-1])}
-                if res.record.converged:
-                    break
-        result = self._result(res, targets, used)
-        if search_others and result.success:
-            result = self._with_others(result, targets, theta, altitude, starts, kw)
+        # one guard over every attempt: an interrupt that a solver swallowed still ends the trim here
+        with interruptible() as guard:
+            res, used = None, {}
+            if guess is not None:
+                res = solve_verified(self.cache, self._warm_guess(guess, theta, altitude), **kw)
+                used = {"warm_start": 1.0}
+            starts = cold_starts(self.model, guess_speed, guess_alpha)
+            if res is None or not res.record.converged:
+                for k, (speed, alpha) in enumerate(starts):
+                    guard.check()
+                    # IPOPT backs Newton up from the caller's own start only: the other starts are cheap Newton
+                    # attempts, so that an impossible trim fails in seconds
+                    res = solve_verified(self.cache, cold_guess(self.model, theta, speed, alpha, altitude),
+                                         coarse=COARSE_MESH, fallback=k == 0, **kw)
+                    used = {"airspeed": speed, "alpha": alpha, "tail_pitch": float(theta[-1])}
+                    if res.record.converged:
+                        break
+            result = self._result(res, targets, used)
+            if search_others and result.success:
+                result = self._with_others(result, targets, theta, altitude, starts, kw)
         if not result.success and raise_on_failure:
             hint = "Try another start (guess_speed, tail_pitch) or check that the targets are reachable"
             if "mean_airspeed" in targets:

@@ -259,6 +259,9 @@ def test_ctrl_c_at_a_random_moment_of_a_trim_stops_within_a_second(model, delay)
         sent["t"] = time.perf_counter()
         os.kill(os.getpid(), signal.SIGINT)
 
+    # the same problem built and its compiled functions loaded by a feasible trim: the interrupt lands in the solving
+    oo.trim(model, free=("tail_pitch", "frequency"), targets={"mean_airspeed": 8.0, "mean_climb_rate": 0.0},
+            altitude=10.5)
     timer = threading.Timer(delay, kick)
     timer.start()
     t0 = time.perf_counter()
