@@ -34,6 +34,8 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from .interrupts import interruptible
+
 __all__ = ["CompiledFunction", "compile_function", "compile_flow", "cache_dir", "function_key"]
 
 _FLAGS = ("-O2", "-fPIC", "-shared")
@@ -113,8 +115,9 @@ def _probe_agrees(fn: ca.Function, ext: ca.Function) -> bool:
     rng = np.random.default_rng(12345)
     args = [rng.uniform(0.1, 1.0, fn.sparsity_in(i).shape) for i in range(fn.n_in())]
     try:
-        a = [np.asarray(v, float) for v in fn(*args)] if fn.n_out() > 1 else [np.asarray(fn(*args), float)]
-        b = [np.asarray(v, float) for v in ext(*args)] if ext.n_out() > 1 else [np.asarray(ext(*args), float)]
+        with interruptible():  # a Ctrl-C here is an interrupt, not a disagreement (which would delete the library)
+            a = [np.asarray(v, float) for v in fn(*args)] if fn.n_out() > 1 else [np.asarray(fn(*args), float)]
+            b = [np.asarray(v, float) for v in ext(*args)] if ext.n_out() > 1 else [np.asarray(ext(*args), float)]
     except RuntimeError:
         return False
     return all(x.shape == y.shape and np.allclose(x, y, rtol=1e-9, atol=1e-12, equal_nan=True) for x, y in zip(a, b))

@@ -47,6 +47,8 @@ def interruptible():
         return
 
     outer = getattr(previous, "interrupt_state", None)  # an enclosing guard: it learns of the interrupt too
+    if outer is not None and outer.hit:  # interrupted already (and swallowed on the way): stop before more work
+        raise KeyboardInterrupt
 
     def handler(signum, frame):
         state.hit = True

@@ -16,6 +16,12 @@ import numpy as np
 __all__ = ["atomic_write_text", "write_json", "read_json", "write_csv", "write_npz", "to_jsonable"]
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (temporary file in the same folder, then rename)."""
     p = Path(path)
@@ -26,6 +32,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # as an ordinary file would be (mkstemp creates it 0600)
         os.replace(tmp, p)
     except BaseException:
         if os.path.exists(tmp):

@@ -412,8 +412,9 @@ def trim(model, *, free=("tail_pitch",), targets: dict | None = None, p=None, ta
         If no verified trim is found and ``raise_on_failure`` is True.
     """
     targets = {"mean_climb_rate": 0.0} if targets is None else dict(targets)
-    prob = TrimProblem(model, free=free, targets=tuple(targets), intervals=intervals, degree=degree, scheme=scheme,
-                       backend=backend, ipopt_options=ipopt_options, mesh=mesh)
-    return prob.solve(tuple(targets.values()), p=p, tail_pitch=tail_pitch, altitude=altitude, guess=guess,
-                      guess_speed=guess_speed, guess_alpha=guess_alpha, raise_on_failure=raise_on_failure,
-                      search_others=search_others and guess is None, tol=tol)
+    with interruptible():  # building the problem (and loading compiled functions) included
+        prob = TrimProblem(model, free=free, targets=tuple(targets), intervals=intervals, degree=degree,
+                           scheme=scheme, backend=backend, ipopt_options=ipopt_options, mesh=mesh)
+        return prob.solve(tuple(targets.values()), p=p, tail_pitch=tail_pitch, altitude=altitude, guess=guess,
+                          guess_speed=guess_speed, guess_alpha=guess_alpha, raise_on_failure=raise_on_failure,
+                          search_others=search_others and guess is None, tol=tol)

@@ -323,3 +323,14 @@ def test_ctrl_c_inside_the_planner_stops_it_and_tries_nothing_else(model, paper_
     finally:
         timer.cancel()
     assert time.perf_counter() - sent["t"] < 1.0
+
+
+def test_result_files_are_readable_by_others_as_ordinary_files_are(tmp_path):
+    from ornithopter_ocp.results import write_json
+
+    old = os.umask(0o022)
+    try:
+        write_json(tmp_path / "r.json", {"a": 1})
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "r.json").stat().st_mode) == 0o644
