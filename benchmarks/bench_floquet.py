@@ -10,11 +10,12 @@ Timed (the trim itself not included):
 
 * ``floquet`` -- the default ``oo.floquet(model, trim)`` (fast path: condensation, modes and labels, the
   Liouville check); its first call in the process is shown apart;
-* ``collocation`` -- ``jacobian_at_nodes`` (df/dx at the trim's collocation points, the Jacobian Function
-  built once) + ``monodromy_collocation`` (condensation, no integration); the condensation alone and the
-  Jacobian evaluation with the Function built inside the call (as ``floquet`` does) are shown too;
-* ``collocation (A from model.compiled_jacobian)`` -- for comparison, the same condensation with df/dx from
-  the planner's compiled per-point Jacobian ``model.compiled_jacobian()`` (mapped over the points);
+* ``collocation`` -- the default path's monodromy: ``ornithopter_ocp.modes.variational_jacobians`` (df/dx
+  from the vehicle's compiled Jacobian ``model.compiled_jacobian()``, mapped on threads, at the collocation
+  points of the trim's mesh with every interval halved, the states from the trim's collocation polynomial)
+  + ``monodromy_collocation`` (condensation, no integration); the condensation alone is shown too;
+* for comparison, the same on the trim's own mesh, with df/dx from the compiled Jacobian and from an SX
+  Jacobian Function (the earlier default);
 * ``sensitivity`` -- ``monodromy_sensitivity`` (CVODES forward sensitivities, rtol = atol = 1e-12, the
   check of ``floquet(..., verify=True)``);
 * baseline ``fd_dop853`` -- central differences (step 1e-6 max(1, |x0_i|)) of one period of
@@ -44,6 +45,7 @@ from scipy.integrate import solve_ivp
 import ornithopter_ocp as oo
 from ornithopter_ocp.collocation import Mesh
 from ornithopter_ocp.floquet import jacobian_at_nodes
+from ornithopter_ocp.modes import variational_jacobians
 from ornithopter_ocp.monodromy import monodromy_collocation, monodromy_sensitivity
 from ornithopter_ocp.study.scenario import load_scenario
 from ornithopter_ocp.study.stages_trim import paper_trim
@@ -80,6 +82,28 @@ def flight_ode(model) -> ca.Function:
     npar = len(model.param_names)
     t, x, th = ca.SX.sym("t"), ca.SX.sym("x", model.nx), ca.SX.sym("th", npar + 1)
     return ca.Function("flight_ode", [t, x, th], [model.rhs(t, x, th[npar:], th[:npar])])
+
+
+def other_trims_errors(model) -> dict:
+    """oo.floquet's multiplier error against CVODES (rtol 1e-13) on more orbits: level-free trims of the
+    reference vehicle at other speeds and a trim of ``problems/big_ornithopter.toml``."""
+    from pathlib import Path
+
+    big = Path(__file__).resolve().parents[1] / "problems" / "big_ornithopter.toml"
+    cases = [("reference vehicle", model, v) for v in (7.0, 9.0, 10.0, 12.0)]
+    cases.append(("big_ornithopter.toml", oo.build_model(oo.load_vehicle(big)), 7.7))
+    errs = {}
+    print("oo.floquet multiplier error on other trims (tail pitch free, given mean airspeed, climb free):")
+    for label, m, v in cases:
+        name = f"{label} {v:g} m/s"
+        r = oo.trim(m, targets={"mean_airspeed": v}, search_others=False)
+        per = m.description.indices("states", m.description.periodic_states)
+        theta = np.concatenate([r.p, [r.tail_pitch]])
+        ref, _ = monodromy_sensitivity(flight_ode(m), r.x0, theta, 0.0, r.period_s, rtol=REF_TOL, atol=REF_TOL)
+        mu = np.linalg.eigvals(oo.floquet(m, r).monodromy[np.ix_(per, per)])
+        errs[name] = match_error(np.linalg.eigvals(ref[np.ix_(per, per)]), mu)
+        print(f"  {name:<40} |mu - mu_ref| = {errs[name]:.2e}")
+    return errs
 
 
 def main(argv=None) -> int:
@@ -122,16 +146,17 @@ def main(argv=None) -> int:
 
     # --- the timed calls -------------------------------------------------------------------------------
     def colloc():
-        A = jacobian_at_nodes(system, tr.t, tr.X, tr.orbit.p, idx, jac)
-        return monodromy_collocation(A, mesh.intervals, mesh.degree, mesh.scheme, T)
+        vm, A = variational_jacobians(model, tr)
+        return monodromy_collocation(A[vm.collocation_index()], vm.intervals, vm.degree, vm.scheme, T)
 
-    A0 = jacobian_at_nodes(system, tr.t, tr.X, tr.orbit.p, idx, jac)
+    vmesh, A0 = variational_jacobians(model, tr)
+    A0 = A0[vmesh.collocation_index()]
 
     def condense_only():
-        return monodromy_collocation(A0, mesh.intervals, mesh.degree, mesh.scheme, T)
+        return monodromy_collocation(A0, vmesh.intervals, vmesh.degree, vmesh.scheme, T)
 
-    def colloc_new_jac():
-        A = jacobian_at_nodes(system, tr.t, tr.X, tr.orbit.p, idx)
+    def colloc_trim_mesh_sx():
+        A = jacobian_at_nodes(system, tr.t, tr.X, tr.orbit.p, idx, jac)
         return monodromy_collocation(A, mesh.intervals, mesh.degree, mesh.scheme, T)
 
     jmap = model.compiled_jacobian().function.map(idx.size)  # flow_jac_xu(t, x, u, p) -> xdot, A, B per point
@@ -161,8 +186,8 @@ def main(argv=None) -> int:
 
     fq_first, t_fq_first = timed(lambda: oo.floquet(model, tr))
     methods = {"floquet": lambda: oo.floquet(model, tr), "collocation": colloc, "condensation only": condense_only,
-               "collocation (Jacobian Function built in the call)": colloc_new_jac,
-               "collocation (A from model.compiled_jacobian)": colloc_compiled_jac, "sensitivity": sensitivity,
+               "collocation, trim's mesh, compiled Jacobian": colloc_compiled_jac,
+               "collocation, trim's mesh, SX Jacobian": colloc_trim_mesh_sx, "sensitivity": sensitivity,
                "fd_dop853 (baseline)": fd_baseline}
     for fn in methods.values():  # warm-up
         fn()
@@ -180,6 +205,8 @@ def main(argv=None) -> int:
     phis = {k: (v.monodromy if k == "floquet" else v) for k, v in out.items()}
     errs = {k: match_error(mu_ref, mults(phi)) for k, phi in phis.items()}
     fd = med["fd_dop853 (baseline)"]
+    print(f"variational mesh {vmesh.intervals} x {vmesh.degree} {vmesh.scheme} (the trim's, intervals halved)")
+    others = other_trims_errors(model)
     print(f"\ntiming: median of the interleaved rounds (best, runs); first oo.floquet call {t_fq_first * 1e3:.1f} ms")
     print(f"  {'method':<50} {'median ms':>10} {'best ms':>8} {'runs':>4} {'|mu - mu_ref|':>13} {'baseline/this':>13}")
     for k in methods:
@@ -196,6 +223,8 @@ def main(argv=None) -> int:
         target_line("collocation multiplier error vs CVODES 1e-13", errs["collocation"], MULT_ACCURACY, "",
                     fmt=".2e"),
         target_line("oo.floquet multiplier error vs CVODES 1e-13", errs["floquet"], MULT_ACCURACY, "", fmt=".2e"),
+        target_line("oo.floquet multiplier error, worst of the other trims", max(others.values()), MULT_ACCURACY, "",
+                    fmt=".2e"),
     ]
     total = time.perf_counter() - t_script
     print(f"total script time {total:.1f} s")
@@ -205,7 +234,7 @@ def main(argv=None) -> int:
                       "floor_vs_1e-12": floor, "refined_trim_error": match_error(mu_ref, mu_fine)},
         "first_floquet_call_s": t_fq_first, "times": st, "multiplier_errors": errs,
         "ratios_baseline_over": {k: fd / med[k] for k in methods}, "floquet_timings_s": dict(fq.timings),
-        "targets": targets, "total_time_s": total})
+        "other_trims_errors": others, "targets": targets, "total_time_s": total})
     return 0
 
 

@@ -17,6 +17,7 @@ the condensation of the linearised collocation equations. Nothing here knows abo
 from __future__ import annotations
 
 import cmath
+import functools
 import math
 from dataclasses import dataclass
 
@@ -51,6 +52,20 @@ def _exponent(mu: complex, T: float, k: int) -> complex:
     return (cmath.log(complex(mu)) + 2j * math.pi * k) / T
 
 
+@functools.lru_cache(maxsize=8)
+def _fourier_quadrature(intervals: int, degree: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(ks, s, W)``: the harmonics, the collocation points' normalised times and the weighted Fourier
+    basis ``W[k, j] = w_j exp(-2 pi i k s_j)`` of a mesh (read-only; built once per mesh)."""
+    mesh = Mesh(intervals, degree, scheme)
+    s = mesh.nodes()[mesh.collocation_index()]
+    kmax = max(4, intervals * degree // 2)
+    ks = np.arange(-kmax, kmax + 1)
+    W = np.exp(-2j * math.pi * np.outer(ks, s)) * mesh.quadrature_weights()[None, :]
+    for a in (ks, s, W):
+        a.setflags(write=False)
+    return ks, s, W
+
+
 def resolve_branch(mu: complex, T: float, mesh: Mesh, nodes: np.ndarray, scale: np.ndarray) -> BranchAnalysis:
     """Branch of a mode from its linearised solution at the collocation nodes.
 
@@ -67,27 +82,22 @@ def resolve_branch(mu: complex, T: float, mesh: Mesh, nodes: np.ndarray, scale: 
     scale : ndarray (n,)
         Characteristic scale of each of those states.
     """
-    s = mesh.nodes()
+    ks, sc, W = _fourier_quadrature(mesh.intervals, mesh.degree, mesh.scheme)
     idx = mesh.collocation_index()
-    w = mesh.quadrature_weights()
     lam0 = cmath.log(complex(mu)) / T
-    p = np.exp(-lam0 * s[idx] * T)[:, None] * nodes[idx] / np.asarray(scale, float)[None, :]
-    kmax = max(4, mesh.intervals * mesh.degree // 2)
-    ks = np.arange(-kmax, kmax + 1)
-    basis = np.exp(-2j * math.pi * np.outer(ks, s[idx]))  # (K, npts)
-    c = (basis * w[None, :]) @ p  # Fourier coefficients (K, n)
+    p = np.exp(-lam0 * sc * T)[:, None] * nodes[idx] / np.asarray(scale, float)[None, :]
+    c = W @ p  # Fourier coefficients (K, n)
     energy = np.sum(np.abs(c) ** 2, axis=1)
     freq = lam0.imag + 2 * math.pi * ks / T
     absf = np.abs(freq)
     # one physical frequency per |w| (a real multiplier has +w and -w in its own spectrum)
     keys = np.round(absf * T / math.pi, 6)
-    uniq, inv = np.unique(keys, return_inverse=True)
+    uniq, first, inv = np.unique(keys, return_index=True, return_inverse=True)
     e_by = np.bincount(inv, weights=energy)
     total = float(e_by.sum())
     order = np.argsort(e_by)[::-1]
     shares = e_by[order] / total if total > 0 else np.zeros(order.size)
-    rep = np.array([absf[np.nonzero(inv == g)[0][0]] for g in order])  # an exact member of each group
-    f_sorted = rep
+    f_sorted = absf[first[order]]  # an exact member of each group
 
     def k_of(group: int) -> int:
         members = np.nonzero(inv == group)[0]

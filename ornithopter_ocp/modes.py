@@ -11,6 +11,13 @@
 * Growth check (``verify``): the trim perturbed along each mode and flown a few periods with CVODES;
   the modal component (projection on the left eigenvector) must grow per period as |mu|.
 * The cycle-averaged linear model of the periodic states is reported beside.
+
+The variational equations are collocated on the trim's mesh with every interval split in
+:data:`VARIATIONAL_REFINEMENT` (same degree and scheme), along the trim's own collocation polynomial, with
+``df/dx`` from the vehicle's compiled Jacobian (:meth:`~ornithopter_ocp.dynamics.Model.compiled_jacobian`,
+shared with the planner and the stabilisation). Measured against CVODES sensitivities at rtol 1e-13 on
+six trims of two vehicles: on the trim's own 48 x 6 mesh the multipliers are off by 2e-10 to 1.2e-8;
+with the intervals halved by 1.6e-11 to 4.0e-10, for twice the Jacobian evaluations (a few ms).
 """
 
 from __future__ import annotations
@@ -22,9 +29,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from .collocation import coefficients
-from .floquet import (FLOQUET_TOL, FloquetError, FloquetResult, Mode, _jacobian_function, analyse_orbit,
-                      jacobian_at_nodes, mesh_change_check, sensitivity_check)
+from .collocation import interpolate_nodes, map_threads
+from .floquet import (FLOQUET_TOL, FloquetError, FloquetResult, Mode, analyse_orbit, mesh_change_check,
+                      sensitivity_check)
 from .record import Check, SolveRecord
 from .simulate import simulate_cvodes
 
@@ -124,14 +131,49 @@ def exponent_continuation(model, trim, *, steps: int = 8) -> dict:
             "final_exponents": [[v.real, v.imag] for v in path[-1]], "branches": branches}
 
 
-def _averaged_eigenvalues(system, trim, jac=None, A_nodes=None) -> np.ndarray:
-    mesh = trim.mesh
-    idx = np.arange(trim.t.size - 1)
-    A = A_nodes if A_nodes is not None else jacobian_at_nodes(system, trim.t, trim.X, trim.orbit.p, idx, jac)
-    weights = np.concatenate([coefficients(mesh.degree, mesh.scheme).B] * mesh.intervals) / mesh.intervals
+#: the variational equations' mesh: the trim's with every interval split in this many
+VARIATIONAL_REFINEMENT = 2
+
+
+def variational_jacobians(model, trim, refinement: int = VARIATIONAL_REFINEMENT):
+    """``df/dx`` along a trim orbit at the collocation points of its mesh refined ``refinement`` times.
+
+    Parameters
+    ----------
+    model : Model
+        The vehicle model (its compiled Jacobian ``flow_jac_xu``, mapped on threads).
+    trim : TrimResult
+        The orbit (its collocation polynomial gives the states between its nodes).
+    refinement : int
+        Intervals of the variational mesh per interval of the trim's.
+
+    Returns
+    -------
+    (mesh, A_nodes) : (Mesh, ndarray (nodes - 1, nx, nx))
+        The variational mesh and ``df/dx`` at its collocation points (zero at the interval starts, which
+        the condensation does not use).
+    """
+    mesh = trim.mesh.refined(refinement)
+    s = mesh.nodes()
+    idx = mesh.collocation_index()
+    X = interpolate_nodes(trim.mesh, trim.X, s[idx])
+    npar = len(model.description.params)
+    key = ("flow_jac_xu_map", idx.size)
+    if key not in model.cache:  # built once per model and size
+        model.cache[key] = model.compiled_jacobian().function.map(idx.size, "thread", map_threads())
+    _, A, _ = model.cache[key](s[idx] * trim.period_s, X, trim.orbit.p[npar:], trim.orbit.p[:npar])
+    nx = model.nx
+    out = np.zeros((s.size - 1, nx, nx))
+    out[idx] = np.asarray(A, float).reshape(nx, idx.size, nx).transpose(1, 0, 2)
+    return mesh, out
+
+
+def _averaged_eigenvalues(system, mesh, A_nodes) -> np.ndarray:
+    """Eigenvalues of the cycle average of df/dx (collocation quadrature), periodic states."""
+    A = A_nodes[mesh.collocation_index()]
     d = system.description
     per = d.indices("states", d.periodic_states)
-    return np.linalg.eigvals(np.tensordot(weights, A, axes=1)[np.ix_(per, per)])
+    return np.linalg.eigvals(np.tensordot(mesh.quadrature_weights(), A, axes=1)[np.ix_(per, per)])
 
 
 def _simulated_growth(model, trim, mode: Mode, phi_red: np.ndarray, periods: int, eps: float = 1e-5):
@@ -179,16 +221,14 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
     d = model.description
     timings = {}
     t0 = time.perf_counter()
-    if "flow_jac_x" not in model.cache:  # one df/dx Function per model, built on first use
-        model.cache["flow_jac_x"] = _jacobian_function(system)
-    A_nodes = jacobian_at_nodes(system, trim.t, trim.X, trim.orbit.p, np.arange(trim.t.size - 1),
-                                model.cache["flow_jac_x"])
+    vmesh, A_nodes = variational_jacobians(model, trim)
     phi, mults, trivial, modes, checks, _ = analyse_orbit(
-        system, t=trim.t, X=trim.X, p=trim.orbit.p, period=trim.period_s, mesh=trim.mesh,
+        system, t=None, X=None, p=trim.orbit.p, period=trim.period_s, mesh=vmesh,
         periodic_states=d.periodic_states, autonomous=False, A_nodes=A_nodes)
     timings["collocation"] = time.perf_counter() - t0
     modes = label_modes(modes, trim.means["airspeed"])
-    extras: dict = {"averaged_eigenvalues": _averaged_eigenvalues(system, trim, A_nodes=A_nodes)}
+    extras: dict = {"averaged_eigenvalues": _averaged_eigenvalues(system, vmesh, A_nodes),
+                    "variational_mesh": vmesh.to_json()}
     diagnostics: dict = {}
     phi_s = None
     if verify:

@@ -110,19 +110,15 @@ def interval_condensation(A_nodes: np.ndarray, intervals: int, degree: int, sche
     cf = coefficients(degree, scheme)
     n, d = intervals, degree
     nx = A_nodes.shape[1]
-    hT = period / n
-    eye = np.eye(nx)
     base, b, Dr = condensation_blocks(cf, nx)
-    mats, Ys = [], []
-    for k in range(n):
-        M = base.copy()
-        for r in range(d):
-            rows = slice(r * nx, (r + 1) * nx)
-            M[rows, rows] -= hT * A_nodes[k * d + r]
-        Y = np.linalg.solve(M, b)  # collocation states per unit start state
-        Ys.append(Y)
-        mats.append(cf.D[0] * eye + Dr @ Y)
-    return mats, Ys
+    # every interval's system at once (one batched LAPACK solve instead of a Python loop of solves)
+    M = np.broadcast_to(base, (n, *base.shape)).copy()
+    hA = np.asarray(A_nodes, float).reshape(n, d, nx, nx) * (period / n)
+    for r in range(d):
+        M[:, r * nx:(r + 1) * nx, r * nx:(r + 1) * nx] -= hA[:, r]
+    Y = np.linalg.solve(M, np.broadcast_to(b, (n, *b.shape)))  # collocation states per unit start state
+    mats = cf.D[0] * np.eye(nx) + Dr @ Y
+    return list(mats), list(Y)
 
 
 def interval_transition_matrices(A_nodes: np.ndarray, intervals: int, degree: int, scheme: str,
@@ -146,13 +142,30 @@ def propagate_nodes(mats: list[np.ndarray], Ys: list[np.ndarray], v: np.ndarray)
     return np.vstack(out)
 
 
-def product_qr(mats: list[np.ndarray]) -> np.ndarray:
-    """``mats[-1] @ ... @ mats[0]`` accumulated in QR-factored form (see the module docstring)."""
+#: interval matrices multiplied plainly between two QR factorisations of the product
+QR_BLOCK = 8
+
+
+def product_qr(mats: list[np.ndarray], block: int = QR_BLOCK) -> np.ndarray:
+    """``mats[-1] @ ... @ mats[0]`` accumulated in QR-factored form (see the module docstring).
+
+    Parameters
+    ----------
+    mats : list of ndarray (nx, nx)
+        The factors, first applied first.
+    block : int
+        Factors multiplied plainly between two re-orthogonalisations. Each interval matrix of a
+        collocation mesh is close to the identity (it spans a small fraction of the period), so a block
+        of a few changes the conditioning by little; one QR per block instead of per factor.
+    """
     nx = mats[0].shape[0]
     Q = np.eye(nx)
     R = np.eye(nx)
-    for m in mats:
-        Q, Rk = np.linalg.qr(m @ Q)
+    for k in range(0, len(mats), max(1, int(block))):
+        m = Q
+        for f in mats[k:k + block]:
+            m = f @ m
+        Q, Rk = np.linalg.qr(m)
         R = Rk @ R
     return Q @ R
 

@@ -13,7 +13,7 @@ from ornithopter_ocp.design_model import build_design_model, design_keys, design
 from ornithopter_ocp.design_opt import (LEVEL_FREE, LEVEL_TARGETS, _load, _reference, check_inputs,
                                         design_variables, optimize_design)
 from ornithopter_ocp.design_sens import trim_sensitivity
-from ornithopter_ocp.floquet import floquet
+from ornithopter_ocp.floquet import analyse_orbit, floquet
 from ornithopter_ocp.trim import TrimProblem
 from ornithopter_ocp.vehicle_schema import ConfigError
 
@@ -47,9 +47,16 @@ def _resolved(setup, j, h):
 
 
 def test_monodromy_matches_floquet(setup):
-    s, fl = setup["sens"], setup["fl"]
-    assert np.abs(s.monodromy - fl.monodromy).max() < 1e-10
-    assert s.abs_multipliers[0] == pytest.approx(fl.max_abs_multiplier, rel=1e-10)
+    """The sensitivities' monodromy is the condensation on the trim's own mesh (to rounding); floquet's,
+    on that mesh with the intervals halved, agrees to the 48 x 6 mesh's discretisation error."""
+    s, fl, ref = setup["sens"], setup["fl"], setup["ref"]
+    model = setup["model"]
+    d = model.description
+    own = analyse_orbit(model.periodic_system(), t=ref.t, X=ref.X, p=ref.orbit.p, period=ref.period_s,
+                        mesh=ref.mesh, periodic_states=d.periodic_states, autonomous=False)[0]
+    assert np.abs(s.monodromy - own).max() < 1e-10
+    assert np.abs(s.monodromy - fl.monodromy).max() < 1e-7
+    assert s.abs_multipliers[0] == pytest.approx(fl.max_abs_multiplier, rel=1e-8)
     assert s.power == pytest.approx(setup["ref"].means["power"], rel=1e-10)
 
 
