@@ -22,17 +22,22 @@ Formulation: one stage per collocation interval (N = 10 x beats stages, 1600 for
 * objective: the planner's effort + rate + overshoot terms, divided by the planner's objective at the guess.
 
 Derivatives are CasADi's own (SX AD of the stage functions, mapped over the stages, assembled block by
-block in MX): exact Jacobian, exact Hessian of the Lagrangian (block diagonal per stage), given to both
-solvers as ``jac_g``/``grad_f``/``hess_lag``; fatrop gets ``structure_detection='manual'`` with the stage
-sizes. ``--jit`` compiles the stage functions with CasADi's JIT (gcc -O1, the library's flags).
+block in MX): exact Jacobian, exact Hessian of the Lagrangian (block diagonal per stage). CasADi's fatrop
+interface takes no ``jac_g``/``hess_lag`` options and its own AD of the mapped MX graph costs about 30
+directional derivatives per Jacobian (measured: 0.44 s per Jacobian for 20 beats), so the functions are
+generated as C (``nlp``, ``nlp_jac_g``, ``nlp_hess_l``, ... with each plugin's signatures), compiled with
+gcc -O1 (the library's flags) and given to ``nlpsol`` as a library, which looks them up by name; the same
+code serves both solvers. fatrop gets ``structure_detection='manual'`` with the stage sizes.
+``--openmp`` runs the stage loops on both cores (the library evaluates its per-point functions on both).
 
 Printed: solver, NLP build time, solve time, iterations, time per iteration, final altitude, largest
 tail-knot difference to the library planner, and the ratios to the library planner; the time inside
 the derivative evaluations is printed beside (the same functions serve both solvers).
 
-Run: ``python benchmarks/bench_planner_solvers.py [--beats 160] [--target 14.7] [--jit]``; ``--beats 20``
-(target 10.7 m) is a quick case. Writes ``benchmarks/results/bench_planner_solvers.json`` (with
-``--beats`` other than 160: ``bench_planner_solvers_<beats>.json``).
+Run: ``python benchmarks/bench_planner_solvers.py [--beats 160] [--target 14.7] [--openmp] [--repeats 2]``;
+``--beats 20`` (target 10.7 m) is a quick case; the C compile takes about a minute (printed apart from the
+build times). Writes ``benchmarks/results/bench_planner_solvers.json`` (with ``--beats`` other than 160:
+``bench_planner_solvers_<beats>.json``).
 """
 
 from __future__ import annotations
@@ -67,11 +72,8 @@ IPOPT_PLANNER = dict(IPOPT_DEFAULTS, mumps_pivot_order=7, tol=1e-6, constr_viol_
 FATROP_OPTIONS = {"tol": 1e-6, "mu_init": 1e-5, "max_iter": 50, "print_level": 0}
 
 
-def _sx_fn(name, ins, outs, names_in, names_out, jit: bool) -> ca.Function:
-    opts = {"cse": True}
-    if jit:
-        opts.update(jit=True, compiler="shell", jit_options={"flags": ["-O1"], "verbose": False})
-    return ca.Function(name, ins, outs, names_in, names_out, opts)
+def _sx_fn(name, ins, outs, names_in, names_out) -> ca.Function:
+    return ca.Function(name, ins, outs, names_in, names_out, {"cse": True})
 
 
 class StageOcp:
@@ -81,13 +83,11 @@ class StageOcp:
     ----------
     nlp : PlannerNlp
         The library planner's NLP (mesh, reference orbit, settings).
-    jit : bool
-        Compile the stage functions (CasADi JIT, gcc -O1).
     threads : int
-        Threads of the mapped stage calls.
+        1: serial loops over the stages; more: OpenMP loops in the generated C (``OMP_NUM_THREADS``).
     """
 
-    def __init__(self, nlp, jit: bool = False, threads: int = 2):
+    def __init__(self, nlp, threads: int = 1):
         t0 = time.perf_counter()
         self.nlp, s = nlp, nlp.settings
         self.d, self.ipb, self.B = s.degree, s.intervals_per_beat, nlp.beats
@@ -98,7 +98,7 @@ class StageOcp:
         self.npath = self.ny * self.d + 2
         self.threads = threads
         self._data()
-        self._stage_functions(jit)
+        self._stage_functions()
         self._assemble()
         self._bounds()
         self.build_s = time.perf_counter() - t0
@@ -159,7 +159,7 @@ class StageOcp:
                + over * sg.overshoot_weight * slack ** 2 / sg.altitude_scale ** 2) / self.B
         return x, u, par, dat, F, path, obj
 
-    def _stage_functions(self, jit: bool) -> None:
+    def _stage_functions(self) -> None:
         x, u, par, dat, F, path, obj = self._stage_expressions()
         xu = ca.vertcat(x, u)
         lam = ca.SX.sym("lam", NXS + self.npath)
@@ -167,11 +167,11 @@ class StageOcp:
         lag = sigma * par[2] * obj + ca.dot(lam, ca.vertcat(-F, path))
         H, grad = ca.hessian(lag, xu)
         io = ["x", "u", "p", "data"]
-        self.f_g = _sx_fn("stage_g", [x, u, par, dat], [F, path], io, ["F", "path"], jit)
+        self.f_g = _sx_fn("stage_g", [x, u, par, dat], [F, path], io, ["F", "path"])
         self.f_jac = _sx_fn("stage_jac", [x, u, par, dat], [F, path, ca.jacobian(ca.vertcat(-F, path), xu)], io,
-                            ["F", "path", "J"], jit)
+                            ["F", "path", "J"])
         self.f_hess = _sx_fn("stage_hess", [x, u, par, dat, lam, sigma], [grad, H, ca.triu(H)],
-                             io + ["lam", "sigma"], ["grad", "H", "triu_H"], jit)
+                             io + ["lam", "sigma"], ["grad", "H", "triu_H"])
         self.f_obj = ca.Function("stage_obj", [x, u, par, dat], [par[2] * obj, par[2] * ca.gradient(obj, xu)],
                                  io, ["obj", "grad"], {"cse": True})
         # the final stage: x_N and the last beat's slack
@@ -186,7 +186,7 @@ class StageOcp:
                                                           HN, ca.triu(HN)])
 
     def _map(self, fn: ca.Function) -> ca.Function:
-        return fn.map(self.N, "thread", self.threads) if self.threads > 1 else fn.map(self.N)
+        return fn.map(self.N, "openmp") if self.threads > 1 else fn.map(self.N)
 
     # ---------------------------------------------------------------- the whole NLP (MX), stage ordered
     def _split(self, w, lam_g=None):
@@ -462,6 +462,8 @@ def main(argv=None) -> int:
     ap.add_argument("--target", type=float, default=None, help="target altitude [m] (14.7 for 160 beats, "
                                                                   "else 10.7)")
     ap.add_argument("--repeats", type=int, default=2, help="solves per solver (median reported)")
+    ap.add_argument("--openmp", action="store_true", help="the stage loops in OpenMP on both cores "
+                    "(the library planner evaluates its per-point functions on both cores)")
     ap.add_argument("--solvers", nargs="+", default=["fatrop", "ipopt"], choices=["fatrop", "ipopt"])
     args = ap.parse_args(argv)
     target = args.target if args.target is not None else (14.7 if args.beats == 160 else 10.7)
@@ -478,9 +480,9 @@ def main(argv=None) -> int:
     base["build_s"] = t_build
     z0 = planner.linear_guess(target)
     par = [target, 1.0 if target >= h0 else -1.0, 1.0 / max(float(planner.nlp.f_fun(z0)), 1e-4)]
-    ocp = StageOcp(planner.nlp)
+    ocp = StageOcp(planner.nlp, threads=2 if args.openmp else 1)
     w0 = ocp.from_planner(z0)
-    libs, t_gen, t_cc = compile_libraries(ocp, args.solvers)
+    libs, t_gen, t_cc = compile_libraries(ocp, args.solvers, ("-O1", "-fopenmp") if args.openmp else ("-O1",))
     print(f"stage-ordered NLP: N = {ocp.N} stages, nx {NXS}, nu {ocp.nu} (final stage 1), {ocp.nvar} unknowns, "
           f"{ocp.lbg.size} constraints; stage functions (SX instructions): g {ocp.f_g.n_instructions()}, "
           f"jacobian {ocp.f_jac.n_instructions()}, hessian {ocp.f_hess.n_instructions()}")

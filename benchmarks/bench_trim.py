@@ -17,9 +17,12 @@ Package (wall clock of the calls a user makes):
   model's cache after the first build, which is reported separately) and ``solve([0.0], tail_pitch,
   altitude, guess_speed, guess_alpha)`` from the scenario start, with the default CVODES verification
   (``check=True``); ``check=False`` is shown as well;
-* warm step -- from the previous trim, ``solve([0.0], p=p', altitude, guess=previous)`` with the flapping
-  frequency :data:`WARM_DF` Hz higher (a parameter step), and ``solve([WARM_CLIMB], ...)`` (a target
-  step: a slow climb), both with and without verification.
+* warm step -- a continuation step from the previous trim, ``solve([0.0], p=p', altitude, guess=previous)``
+  with the flapping frequency :data:`WARM_DF` Hz higher or lower (a parameter step; successive calls go
+  back and forth, each from the previous call's solution), and ``solve([WARM_CLIMB], ...)`` /
+  ``solve([0.0], ...)`` (a target step: a slow climb and back), both with and without verification. A
+  warm step from the problem's own last solution reuses its factorisation; the step from a trim that is
+  not the problem's last solution (a fresh Jacobian) is shown as well.
 
 Baseline (single shooting): unknowns the periodic states at t = 0 and the tail pitch; residuals the
 periodicity of the periodic states and z_E(T) - z_E(0); solved by ``scipy.optimize.root(method="hybr")``
@@ -175,18 +178,32 @@ def main(argv=None) -> int:
     def pkg_cold(check=True):
         return oo.TrimProblem(model, mesh=MESH).solve([0.0], check=check, **cold_kw)
 
-    def pkg_warm_freq(check=True):
+    def pkg_warm_freq_fresh(check=True):
         return prob0.solve([0.0], p=p_warm, altitude=s.altitude_m, guess=pkg, check=check)
 
-    def pkg_warm_climb(check=True):
-        return prob0.solve([WARM_CLIMB], p=p0, altitude=s.altitude_m, guess=pkg, check=check)
+    def continuation(a, b, check):
+        """Warm steps as a continuation makes them: each call steps from the previous call's solution to the
+        other of the two (targets, p) points, on a problem (and model) of its own, so that no other timed
+        call changes the problem's last solution (whose factorisation a warm step reuses)."""
+        m = oo.build_model(scenario.vehicle())
+        prob = oo.TrimProblem(m, mesh=MESH)
+        state = {"prev": prob.solve([a[0]], p=a[1], altitude=s.altitude_m, guess=pkg), "k": 0}
+
+        def step():
+            state["k"] += 1
+            tgt, p = b if state["k"] % 2 else a
+            state["prev"] = prob.solve([tgt], p=p, altitude=s.altitude_m, guess=state["prev"], check=check)
+            return state["prev"]
+        return step
 
     pkg_calls = {"cold": (lambda: pkg_cold(True), p0, d_ref),
                  "cold (check=False)": (lambda: pkg_cold(False), p0, d_ref),
-                 "warm frequency step": (lambda: pkg_warm_freq(True), p_warm, d_ref_w),
-                 "warm frequency step (check=False)": (lambda: pkg_warm_freq(False), p_warm, d_ref_w),
-                 "warm climb-rate step": (lambda: pkg_warm_climb(True), p0, None),
-                 "warm climb-rate step (check=False)": (lambda: pkg_warm_climb(False), p0, None)}
+                 "warm frequency step": (continuation((0.0, p0), (0.0, p_warm), True), p_warm, d_ref_w),
+                 "warm frequency step (check=False)": (continuation((0.0, p0), (0.0, p_warm), False), p_warm,
+                                                       d_ref_w),
+                 "warm climb-rate step": (continuation((0.0, p0), (WARM_CLIMB, p0), True), p0, None),
+                 "warm climb-rate step (check=False)": (continuation((0.0, p0), (WARM_CLIMB, p0), False), p0, None),
+                 "warm frequency step, fresh Jacobian": (lambda: pkg_warm_freq_fresh(True), p_warm, d_ref_w)}
     failed = []
     acc_pkg = {}
     for name, (fn, p, dr) in pkg_calls.items():
@@ -286,8 +303,8 @@ def main(argv=None) -> int:
     targets = [
         target_line("cold trim (new TrimProblem + solve)", med["cold"], COLD_TARGET, " s"),
         target_line("cold trim, check=False", med["cold (check=False)"], COLD_TARGET, " s"),
-        target_line("warm step (frequency +0.05 Hz)", med["warm frequency step"], WARM_TARGET, " s"),
-        target_line("warm step (frequency +0.05 Hz), check=False", med["warm frequency step (check=False)"],
+        target_line("warm step (frequency +-0.05 Hz, continuation)", med["warm frequency step"], WARM_TARGET, " s"),
+        target_line("warm step (frequency +-0.05 Hz), check=False", med["warm frequency step (check=False)"],
                     WARM_TARGET, " s"),
         target_line("warm step (climb-rate target 0.02 m/s)", med["warm climb-rate step"], WARM_TARGET, " s"),
         target_line("speed-up over single shooting, cold", ratio_cold, SHOOT_SPEEDUP, "x", rel=">="),
