@@ -386,7 +386,8 @@ class Model:
         if "compiled_jacobian" not in self.cache:
             fn = self.jacobian_function()
             self.cache["compiled_jacobian"] = compile_function(fn, derivatives=False, flags=("-O1", "-fPIC", "-shared"),
-                                                               key=self._key(fn))
+                                                               key=self._key(fn),
+                                                               background=self.options.get("background_compile"))
         return self.cache["compiled_jacobian"]
 
     def compiled_hessian(self):
@@ -398,7 +399,8 @@ class Model:
         if "compiled_hessian" not in self.cache:
             fn = self.hessian_function()
             self.cache["compiled_hessian"] = compile_function(fn, derivatives=False, flags=("-O1", "-fPIC", "-shared"),
-                                                              key=self._key(fn))
+                                                              key=self._key(fn),
+                                                              background=self.options.get("background_compile"))
         return self.cache["compiled_hessian"]
 
     def compiled_flow(self, *, progress=None):

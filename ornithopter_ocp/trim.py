@@ -292,10 +292,11 @@ class TrimProblem:
             if res is None or not res.record.converged:
                 for k, (speed, alpha) in enumerate(starts):
                     guard.check()
-                    # IPOPT backs Newton up from the caller's own start only: the other starts are cheap Newton
-                    # attempts, so that an impossible trim fails in seconds
+                    # IPOPT backs Newton up from the caller's own start only (the guess when one is given, else
+                    # the first cold start): the other starts are cheap Newton attempts, so that an impossible
+                    # trim fails in seconds
                     res = solve_verified(self.cache, cold_guess(self.model, theta, speed, alpha, altitude),
-                                         coarse=COARSE_MESH, fallback=k == 0, **kw)
+                                         coarse=COARSE_MESH, fallback=k == 0 and guess is None, **kw)
                     used = {"airspeed": speed, "alpha": alpha, "tail_pitch": float(theta[-1])}
                     if res.record.converged:
                         break

@@ -198,7 +198,10 @@ def _trim_curve(ctx: StudyContext) -> StageResult:
     lo, hi, n = ctx.scenario.trim_curve.speeds_mps
     speeds = np.linspace(lo, hi, n)
     model = ctx.model
-    prob = TrimProblem(model, free=("tail_pitch", "frequency"), targets=("mean_airspeed", "mean_climb_rate"))
+    # a continuation step that Newton cannot take from its neighbour (below the slowest trim, measured 5.0 and
+    # 5.5 m/s) gets a short IPOPT attempt, not 150 iterations (no point of the curve needs IPOPT)
+    prob = TrimProblem(model, free=("tail_pitch", "frequency"), targets=("mean_airspeed", "mean_climb_rate"),
+                       ipopt_options={"max_iter": 40})
     start = speeds[int(np.argmin(np.abs(speeds - ctx.scenario.trim.level_airspeed_mps)))]
     up = sorted(v for v in speeds if v >= start)
     down = sorted((v for v in speeds if v < start), reverse=True)
