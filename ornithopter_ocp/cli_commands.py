@@ -21,6 +21,7 @@ LIMITS = {
     "tail_pitch_deg": (-60.0, 60.0, "deg"), "alpha_deg": (-45.0, 45.0, "deg"), "amplitude_deg": (0.0, 89.0, "deg"),
     "twist_deg": (0.0, 89.0, "deg"), "phase_deg": (-720.0, 720.0, "deg"), "axis_angle_deg": (-90.0, 90.0, "deg"),
     "incidence_deg": (-30.0, 30.0, "deg"), "from_deg": (-90.0, 90.0, "deg"), "to_deg": (-90.0, 90.0, "deg"),
+    "jobs": (1, 64, ""),
 }
 #: the largest sweep grid (points)
 MAX_SWEEP_POINTS = 1_000_000

@@ -166,6 +166,9 @@ def _study(sub, fmt):
     r.add_argument("--force", action="store_true", help="rerun stages even if their inputs and files are unchanged")
     r.add_argument("--quick", action="store_true", help="the scenario's reduced grids and meshes (for tests)")
     r.add_argument("--only", nargs="+", default=None, metavar="STAGE", help="run only these stages")
+    r.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="stages run at once, each in a worker process; 1: in order in this process (default: "
+                        "$ORNITHOPTER_OCP_JOBS, else the CPUs available, at most 2)")
 
 
 def add_subcommands(sub, fmt) -> None:

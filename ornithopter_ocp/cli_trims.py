@@ -158,7 +158,7 @@ def _cmd_reproduce(args) -> int:
     from .study.reproduce import reproduce
 
     return reproduce(args.out, config=args.config, scenario=args.scenario, force=args.force, quick=args.quick,
-                     only=args.only)
+                     only=args.only, jobs=args.jobs)
 
 
 def _cmd_branches(args) -> int:

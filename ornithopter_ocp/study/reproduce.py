@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -23,7 +24,7 @@ from .io import file_sha256
 from .report import write_report
 from .scenario import load_scenario
 
-__all__ = ["reproduce", "STAGES", "stage_plan"]
+__all__ = ["reproduce", "STAGES", "stage_plan", "default_jobs"]
 
 #: manifest format
 MANIFEST_VERSION = 2
@@ -51,6 +52,25 @@ def stage_plan():
 #: the stages of the paper study, in order (the later ones only when their modules are installed: see stage_plan)
 STAGES = ("sweep", "calibration", "trim", "trim_curve", "modes", "mass", "simulate", "levelup", "branches",
           "sensitivity", "stabilize", "design")
+
+
+def default_jobs() -> int:
+    """Worker processes of ``reproduce`` by default: ``$ORNITHOPTER_OCP_JOBS``, else the CPUs this process
+    may use, at most 2 (the study has two long independent chains of stages)."""
+    env = os.environ.get("ORNITHOPTER_OCP_JOBS")
+    if env:
+        try:
+            n = int(env)
+        except ValueError:
+            raise ValueError(f"ORNITHOPTER_OCP_JOBS = {env!r}; expected a whole number >= 1") from None
+        if n < 1:
+            raise ValueError(f"ORNITHOPTER_OCP_JOBS = {env!r}; expected a whole number >= 1")
+        return n
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cpus = os.cpu_count() or 1
+    return max(1, min(2, cpus))
 
 
 def _hash(*parts) -> str:
@@ -122,7 +142,7 @@ def check_output_folder(out: str | Path) -> None:
 
 def reproduce(out: str | Path = "results", *, config: str | Path | None = None, scenario: str | Path | None = None,
               force: bool = False, quick: bool = False, stream=None, progress: bool = True,
-              only=None) -> int:
+              only=None, jobs: int | None = None) -> int:
     """Run the study's stages into ``out``; returns a process exit code (0: every stage verified, 2: some
     stage's main result failed its checks; its files are written and the report says so).
 
@@ -145,8 +165,13 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
     only : sequence of str, optional
         Run only these stages and the stages they need (those are skipped when up to date, their values
         then loaded from their files).
+    jobs : int, optional
+        Stages run at once, each in a worker process (:mod:`~ornithopter_ocp.study.parallel`); 1 runs them
+        in order in this process. Default :func:`default_jobs`. The files are the same either way.
     """
     stream = stream or sys.stdout
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise ValueError(f"jobs = {jobs!r}; expected a whole number of worker processes >= 1")
     check_output_folder(out)  # before Path(''), which would be the current folder
     out = Path(out)
     scen = load_scenario(scenario, quick=quick)
@@ -170,10 +195,13 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
     chosen = None if only is None else set(only)
     if only is not None:
         only = _with_needs(plan, only)
-    for i, stage in enumerate(plan, start=1):
-        key = _hash(vehicle_text, scen.stage_inputs(*stage.sections), {"quick": quick, "stage": stage.name})
+    index = {stage.name: i for i, stage in enumerate(plan, start=1)}
+    keys, todo = {}, []
+    for stage in plan:
+        keys[stage.name] = key = _hash(vehicle_text, scen.stage_inputs(*stage.sections),
+                                       {"quick": quick, "stage": stage.name})
         rec = manifest["stages"].get(stage.name, {})
-        prefix = f"[{i}/{len(plan)}] {stage.name}"
+        prefix = f"[{index[stage.name]}/{len(plan)}] {stage.name}"
         if only is not None and stage.name not in only:
             continue
         # --force reruns the chosen stages; the stages they need still only run when not up to date
@@ -183,18 +211,42 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
             if rec.get("exit_code", 0):
                 code = 2
             continue
-        say(f"{prefix}: running")
-        t0 = time.perf_counter()
-        result = stage.run(ctx)
-        dt = time.perf_counter() - t0
-        ctx.values[stage.name] = result.value
-        say(result.summary)
-        say(f"{prefix}: {'done' if result.exit_code == 0 else 'done, with a failed check'} in {dt:.1f} s")
-        code = max(code, result.exit_code)
-        manifest["stages"][stage.name] = {"inputs_hash": key, "files": result.files, "quick": quick,
-                                          "exit_code": result.exit_code}
-        ctx.log.add("stages", {stage.name: {"seconds": dt}})
+        todo.append(stage.name)
+
+    def started(name):
+        say(f"[{index[name]}/{len(plan)}] {name}: running")
+
+    def finished(name, summary, files, exit_code, seconds, log=None):
+        nonlocal code
+        say(summary)
+        say(f"[{index[name]}/{len(plan)}] {name}: {'done' if exit_code == 0 else 'done, with a failed check'} in "
+            f"{seconds:.1f} s")
+        code = max(code, exit_code)
+        manifest["stages"][name] = {"inputs_hash": keys[name], "files": files, "quick": quick,
+                                    "exit_code": exit_code}
+        for k, v in (log or {}).items():
+            ctx.log.add(k, v)
+        ctx.log.add("stages", {name: {"seconds": seconds}})
         atomic_write_bytes(manifest_path, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
+
+    jobs = default_jobs() if jobs is None else int(jobs)
+    if jobs > 1 and len(todo) > 1:
+        from .parallel import run_stages
+
+        run_stages(plan, todo, jobs=jobs, say=say, on_start=started, on_done=lambda m: finished(**m),
+                   args={"scenario": scenario, "config": config, "quick": quick, "out": str(out)})
+    else:
+        by = {s.name: s for s in plan}
+        for name in todo:
+            started(name)
+            t0 = time.perf_counter()
+            # upstream values from the upstream files, as in a worker or a resumed run: the files of a stage
+            # do not depend on how the study was split into runs and processes
+            ctx.values.clear()
+            for n in by[name].needs:
+                ctx.value(n)
+            result = by[name].run(ctx)
+            finished(name, result.summary, result.files, result.exit_code, time.perf_counter() - t0)
     write_report(out, ctx.scenario)
     ctx.log.write()
     say(f"report -> {out / 'REPORT.md'}")
