@@ -28,13 +28,15 @@ directional derivatives per Jacobian (measured: 0.44 s per Jacobian for 20 beats
 generated as C (``nlp``, ``nlp_jac_g``, ``nlp_hess_l``, ... with each plugin's signatures), compiled with
 gcc -O1 (the library's flags) and given to ``nlpsol`` as a library, which looks them up by name; the same
 code serves both solvers. fatrop gets ``structure_detection='manual'`` with the stage sizes.
-``--openmp`` runs the stage loops on both cores (the library evaluates its per-point functions on both).
+The stage loops run on one core (this CasADi build has no OpenMP: an ``"openmp"`` map falls back to serial),
+while the library planner evaluates its per-point functions on both cores.
 
-Printed: solver, NLP build time, solve time, iterations, time per iteration, final altitude, largest
+Printed: solver, NLP build time (stage build + C generation; the planner's own build for the library),
+``nlpsol`` construction time (fatrop's interface checks the block structure at construction), solve time, iterations, time per iteration, final altitude, largest
 tail-knot difference to the library planner, and the ratios to the library planner; the time inside
 the derivative evaluations is printed beside (the same functions serve both solvers).
 
-Run: ``python benchmarks/bench_planner_solvers.py [--beats 160] [--target 14.7] [--openmp] [--repeats 2]``;
+Run: ``python benchmarks/bench_planner_solvers.py [--beats 160] [--target 14.7] [--repeats 2]``;
 ``--beats 20`` (target 10.7 m) is a quick case; the C compile takes about a minute (printed apart from the
 build times). Writes ``benchmarks/results/bench_planner_solvers.json`` (with ``--beats`` other than 160:
 ``bench_planner_solvers_<beats>.json``).
@@ -83,11 +85,9 @@ class StageOcp:
     ----------
     nlp : PlannerNlp
         The library planner's NLP (mesh, reference orbit, settings).
-    threads : int
-        1: serial loops over the stages; more: OpenMP loops in the generated C (``OMP_NUM_THREADS``).
     """
 
-    def __init__(self, nlp, threads: int = 1):
+    def __init__(self, nlp):
         t0 = time.perf_counter()
         self.nlp, s = nlp, nlp.settings
         self.d, self.ipb, self.B = s.degree, s.intervals_per_beat, nlp.beats
@@ -96,7 +96,6 @@ class StageOcp:
         self.nu = self.ny * self.d + 2
         self.nw = NXS + self.nu
         self.npath = self.ny * self.d + 2
-        self.threads = threads
         self._data()
         self._stage_functions()
         self._assemble()
@@ -186,7 +185,7 @@ class StageOcp:
                                                           HN, ca.triu(HN)])
 
     def _map(self, fn: ca.Function) -> ca.Function:
-        return fn.map(self.N, "openmp") if self.threads > 1 else fn.map(self.N)
+        return fn.map(self.N)
 
     # ---------------------------------------------------------------- the whole NLP (MX), stage ordered
     def _split(self, w, lam_g=None):
@@ -412,7 +411,7 @@ def solve_library(planner: Planner, target: float) -> dict:
 
 
 def print_table(rows: list[dict], base: dict) -> None:
-    print(f"\n{'solver':<44} {'build s':>8} {'solve s':>8} {'iter':>4} {'s/iter':>7} {'eval s':>7} "
+    print(f"\n{'solver':<44} {'build s':>8} {'nlpsol s':>8} {'solve s':>8} {'iter':>4} {'s/iter':>7} {'eval s':>7} "
           f"{'other s':>7} {'final alt m':>11} {'knot diff rad':>13} {'solve ratio':>11} {'per-it ratio':>12}  status")
     b_it = base["solve_s"] / max(base["iterations"], 1)
     for r in rows:
@@ -420,7 +419,7 @@ def print_table(rows: list[dict], base: dict) -> None:
         r["per_iteration_s"] = r["solve_s"] / it
         r["solve_ratio_vs_library"] = r["solve_s"] / base["solve_s"]
         r["per_iteration_ratio_vs_library"] = r["per_iteration_s"] / b_it
-        print(f"{r['solver']:<44} {r['build_s']:8.2f} {r['solve_s']:8.2f} {r['iterations']:4d} "
+        print(f"{r['solver']:<44} {r['build_s']:8.2f} {r.get('nlpsol_s', 0.0):8.2f} {r['solve_s']:8.2f} {r['iterations']:4d} "
               f"{r['per_iteration_s']:7.3f} {r['eval_s']:7.2f} {r['solve_s'] - r['eval_s']:7.2f} "
               f"{r['final_altitude_m']:11.6f} {r['max_knot_diff_rad']:13.2e} {r['solve_ratio_vs_library']:11.2f} "
               f"{r['per_iteration_ratio_vs_library']:12.2f}  {r['status']}")
@@ -462,8 +461,6 @@ def main(argv=None) -> int:
     ap.add_argument("--target", type=float, default=None, help="target altitude [m] (14.7 for 160 beats, "
                                                                   "else 10.7)")
     ap.add_argument("--repeats", type=int, default=2, help="solves per solver (median reported)")
-    ap.add_argument("--openmp", action="store_true", help="the stage loops in OpenMP on both cores "
-                    "(the library planner evaluates its per-point functions on both cores)")
     ap.add_argument("--solvers", nargs="+", default=["fatrop", "ipopt"], choices=["fatrop", "ipopt"])
     args = ap.parse_args(argv)
     target = args.target if args.target is not None else (14.7 if args.beats == 160 else 10.7)
@@ -480,9 +477,9 @@ def main(argv=None) -> int:
     base["build_s"] = t_build
     z0 = planner.linear_guess(target)
     par = [target, 1.0 if target >= h0 else -1.0, 1.0 / max(float(planner.nlp.f_fun(z0)), 1e-4)]
-    ocp = StageOcp(planner.nlp, threads=2 if args.openmp else 1)
+    ocp = StageOcp(planner.nlp)
     w0 = ocp.from_planner(z0)
-    libs, t_gen, t_cc = compile_libraries(ocp, args.solvers, ("-O1", "-fopenmp") if args.openmp else ("-O1",))
+    libs, t_gen, t_cc = compile_libraries(ocp, args.solvers)
     print(f"stage-ordered NLP: N = {ocp.N} stages, nx {NXS}, nu {ocp.nu} (final stage 1), {ocp.nvar} unknowns, "
           f"{ocp.lbg.size} constraints; stage functions (SX instructions): g {ocp.f_g.n_instructions()}, "
           f"jacobian {ocp.f_jac.n_instructions()}, hessian {ocp.f_hess.n_instructions()}")
@@ -494,7 +491,7 @@ def main(argv=None) -> int:
         solver, t_nlpsol = timed(lambda: stage_solver(ocp, plugin, libs[plugin], opts))
         row = median_solve(lambda: solve_stage(ocp, solver, plugin, w0, par, base["knots"]), args.repeats)
         row["solver"] = f"stage-ordered NLP, {'fatrop' if plugin == 'fatrop' else 'IPOPT + MUMPS'}"
-        row["build_s"] = ocp.build_s + t_gen + t_nlpsol  # compile time printed and stored apart
+        row["build_s"] = ocp.build_s + t_gen  # gcc and nlpsol construction printed and stored apart
         row["nlpsol_s"], row["compile_s"] = t_nlpsol, t_cc
         rows.append(row)
     print_table(rows, base)
