@@ -110,7 +110,22 @@ def test_an_unreachable_target_fails_with_advice(model, paper_trim, h0):
     e = err.value
     assert e.result is not None and not e.result.success
     assert "mean climb rate of +5.000 m/s" in e.advice and "steady flight" in e.advice
+    assert "the change takes at least" in e.advice
     assert e.iterations > 0 and e.residuals
+
+
+def test_steady_climb_rates_span_the_tail_range_through_the_trim(planner, paper_trim):
+    """The fixed-tail orbits: the trim's own tail pitch is level; a little less tail pitch climbs (the trim
+    is on the slow side of the climb maximum), more descends."""
+    rates = planner.steady_climb_rates(samples=9)
+    tails = np.array([d for d, _ in rates])
+    climb = np.array([v for _, v in rates])
+    assert np.all(np.diff(tails) > 0) and len(rates) >= 8
+    k = int(np.argmin(np.abs(tails - paper_trim.tail_pitch)))
+    assert abs(tails[k] - paper_trim.tail_pitch) < 1e-12 and abs(climb[k]) < 1e-3  # the coarse mesh's level flight
+    half = PlannerSettings().tail_range / 2
+    assert climb[np.argmin(np.abs(tails - (paper_trim.tail_pitch - half)))] > 0.05
+    assert climb[np.argmin(np.abs(tails - (paper_trim.tail_pitch + half)))] < -0.1
 
 
 @pytest.mark.parametrize("kwargs,match", [
