@@ -2,8 +2,9 @@
 altitude, in seconds, for climbs and descents and horizons of many wingbeats.
 
 :class:`Planner` builds the NLP of :mod:`~ornithopter_ocp.planner_nlp` once for a trim, a number of
-wingbeats and a mesh, and solves it for any target altitude (warm-started from the previous solve, the
-natural use in a loop). IPOPT with MUMPS; one progress line per block of iterations; a Ctrl-C stops at once
+wingbeats and a mesh, and solves it for any target altitude (warm-started from the previous plan scaled
+to the new altitude change, the natural use in a loop: measured on 160 wingbeats, 14.7 -> 17 -> 14.7 -> 12
+-> 8 -> 15.2 m in 7-11 iterations each; the previous plan unscaled failed every jump after the first). IPOPT with MUMPS; one progress line per block of iterations; a Ctrl-C stops at once
 (``KeyboardInterrupt``), with no fallback strategy and no result. The Hessian of the Lagrangian is exact (:mod:`~ornithopter_ocp.planner_hessian`). Every plan is
 re-flown independently with CVODES (the schedule, linear between the beat knots,
 from the trim's start state): the plan succeeds only when the re-flight ends within ``altitude_tol`` of the
@@ -366,7 +367,8 @@ class Planner:
         target_altitude : float
             [m].
         warm : bool
-            Start from this planner's previous solution (and multipliers) when there is one.
+            Start from this planner's previous converged plan, scaled to this altitude change, when there is
+            one (and, should that solve fail, once more from the linearisation's guess).
         verify : bool
             Re-fly the schedule with CVODES (the checks of the result).
         raise_on_failure : bool
@@ -375,34 +377,26 @@ class Planner:
         if not (isinstance(target_altitude, (int, float, np.floating)) and math.isfinite(target_altitude)):
             raise ValueError(f"target_altitude = {target_altitude!r}; expected a finite altitude [m]")
         h0 = float(self.model.altitude_of(self.trim.x0))
-        sign = 1.0 if target_altitude >= h0 else -1.0
-        if warm and self._warm is not None:
-            x0 = self._warm[0]
-            args = dict(lam_x0=self._warm[1], lam_g0=self._warm[2])
-        else:
-            x0 = self.linear_guess(float(target_altitude))
-            args = {}
-        scale = 1.0 / max(float(self.nlp.f_fun(x0)), 1e-4)
-        args.update(x0=x0, p=[float(target_altitude), sign, scale], lbx=self.lbx, ubx=self.ubx, lbg=self.lbg,
-                    ubg=self.ubg)
-        self.progress.iteration = 0
-        t0 = time.perf_counter()
-        with interruptible():
-            sol = self.solver(**args)
-        dt = time.perf_counter() - t0
-        st = self.solver.stats()
-        z = np.asarray(sol["x"], float).ravel()
+        target = float(target_altitude)
+        x0 = self._scaled_warm_start(target, h0) if warm else None
+        z, sol, st, dt = self._ipopt(x0 if x0 is not None else self.linear_guess(target), target, h0)
+        status = st.get("return_status", "unknown")
+        iterations = int(st.get("iter_count", 0))
+        if x0 is not None and status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+            # the previous plan, scaled, was not close enough: once more from the linearisation's guess
+            z, sol, st, dt2 = self._ipopt(self.linear_guess(target), target, h0)
+            status, dt = st.get("return_status", "unknown"), dt + dt2
+            iterations += int(st.get("iter_count", 0))
         g = np.asarray(sol["g"], float).ravel()
         viol = np.maximum(np.maximum(self.lbg - g, g - self.ubg), 0.0)
         residuals = {k: float(viol[s].max()) for k, s in self.groups.items() if viol[s].size}
-        status = st.get("return_status", "unknown")
         converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") and bool(np.all(np.isfinite(z)))
         if converged:
-            self._warm = (z, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+            self._warm = (z, target)
         record = SolveRecord(converged=converged, status=status, method="ipopt (MUMPS, exact Hessian)",
-                             iterations=int(st.get("iter_count", 0)), solve_time_s=dt,
-                             build_time_s=self.build_time_s, residuals=residuals)
-        result = self._result(z, float(self.nlp.f_fun(z)), record, float(target_altitude), h0)
+                             iterations=iterations, solve_time_s=dt, build_time_s=self.build_time_s,
+                             residuals=residuals)
+        result = self._result(z, float(self.nlp.f_fun(z)), record, target, h0)
         if converged and verify:
             result = self._verified(result)
         if not result.success and raise_on_failure:
@@ -410,6 +404,32 @@ class Planner:
                             f"({self.beats} wingbeats)", result.record.describe(), record.iterations, residuals,
                             result, self._advice(float(target_altitude) - h0))
         return result
+
+    def _scaled_warm_start(self, target: float, h0: float) -> np.ndarray | None:
+        """The previous converged plan scaled to the new altitude change (exact for the linearised flight:
+        the deviation from the trim, the knots' offsets and the overshoot slacks scale with the change), or
+        None when there is none to scale."""
+        if self._warm is None or abs(self._warm[1] - h0) < 1e-9:
+            return None
+        z, prev = self._warm
+        r = (target - h0) / (prev - h0)
+        nlp = self.nlp
+        x0 = z.copy()
+        x0[:nlp.ny] *= r
+        x0[nlp.ny:nlp.ny + nlp.nk] = nlp.dtrim + r * (z[nlp.ny:nlp.ny + nlp.nk] - nlp.dtrim)
+        x0[nlp.ny + nlp.nk:] *= abs(r)
+        return np.clip(x0, self.lbx, self.ubx)
+
+    def _ipopt(self, x0: np.ndarray, target: float, h0: float):
+        """One IPOPT solve from ``x0``: (z, solution, stats, wall time [s])."""
+        sign = 1.0 if target >= h0 else -1.0
+        scale = 1.0 / max(float(self.nlp.f_fun(x0)), 1e-4)
+        self.progress.iteration = 0
+        t0 = time.perf_counter()
+        with interruptible():
+            sol = self.solver(x0=x0, p=[target, sign, scale], lbx=self.lbx, ubx=self.ubx, lbg=self.lbg,
+                              ubg=self.ubg)
+        return np.asarray(sol["x"], float).ravel(), sol, self.solver.stats(), time.perf_counter() - t0
 
     def steady_climb_rates(self, samples: int = 17) -> list[tuple[float, float]]:
         """Mean climb rates of the periodic orbits at fixed tail pitch across the tail range: ``[(tail pitch

@@ -66,6 +66,18 @@ def test_a_warm_start_from_a_nearby_target_needs_fewer_iterations(planner, climb
     assert np.abs(warm.tail_pitch - cold.tail_pitch).max() < 1e-5
 
 
+def test_warm_starts_in_a_loop_over_climbs_and_descents(planner, h0):
+    """Each plan starts from the previous one scaled to the new change (also across climb -> descent) and
+    lands on the plan a cold start finds."""
+    for target in (h0 + CLIMB, h0 + 0.6 * CLIMB, h0 - CLIMB, h0 + 0.5 * CLIMB):
+        warm = planner.solve(target, verify=False)
+        cold = planner.solve(target, warm=False, verify=False)
+        assert warm.record.converged and cold.record.converged, (target, warm.record.describe())
+        assert warm.record.iterations <= 20
+        assert np.abs(warm.tail_pitch - cold.tail_pitch).max() < 1e-5
+        planner.solve(target, verify=False)  # the next warm start scales this target's plan
+
+
 def test_the_schedule_does_not_chatter(climb):
     """Piecewise linear per beat with a rate penalty: the tail rate reverses a few times, not every beat (the
     20 s benchmark's final-second total variation is reported in benchmarks/bench_levelup.py)."""
