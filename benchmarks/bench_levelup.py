@@ -17,6 +17,8 @@ Printed, with MET / MISSED:
   per-iteration ratio, which removes the difference in iteration counts);
 * the tail-pitch total variation in the final second under 3 deg and the CVODES re-flight within 1 cm of
   the target: for the 20 s / 14.7 m plan and the worst over every converged plan;
+* the planner called in a loop: the 20 s planner solving 17, 12, 8 and 14.7 m in turn, each warm-started
+  from the previous plan (iterations and time per target);
 * the baseline in the same run: the Gauss-Newton Hessian (the objective's only, the earlier formulation's
   choice) on the 20 s / 14.7 m problem, its iterations and time, as a ratio (``--no-baseline`` skips it).
 
@@ -107,6 +109,24 @@ def gauss_newton_baseline(model, tr, horizon: float, target: float) -> dict:
     return {"result": r, "status": status}
 
 
+def warm_loop(planner, targets) -> list[dict]:
+    """The planner called in a loop: each target solved from the previous plan (scaled to the new change)."""
+    out = []
+    print(f"warm-started loop on the {planner.duration:g} s planner:")
+    for tgt in targets:
+        try:
+            r, ok = planner.solve(tgt), True
+        except PlanError as exc:
+            r, ok = exc.result, False
+        v = r.verification
+        print(f"  -> {tgt:5.2f} m: {'converged, verified' if ok else 'FAILED'}, {r.record.iterations} iterations, "
+              f"{r.record.solve_time_s:.2f} s IPOPT, re-flight error "
+              f"{1e3 * v.get('final_altitude_error_m', float('nan')):.2f} mm", flush=True)
+        out.append({"target_m": tgt, "success": ok, "iterations": r.record.iterations,
+                    "ipopt_solve_s": r.record.solve_time_s, "verification": dict(v)})
+    return out
+
+
 def row_json(row: dict) -> dict:
     r = row["result"]
     v = dict(r.verification) if r is not None else {}
@@ -161,6 +181,8 @@ def main(argv=None) -> int:
             ts = rows[key]["solve_times_s"]
             print(f"{key[0]:g} s / {key[1]:g} m: IPOPT solve times " + ", ".join(f"{t:.2f}" for t in ts)
                   + f" s (median {statistics.median(ts):.2f} s)", flush=True)
+    loop = warm_loop(rows[MAIN]["planner"], [t for t in (17.0, 12.0, 8.0, 14.7) if t in targets]) \
+        if MAIN in rows and rows[MAIN]["result"].success else []
     n_ok = sum(1 for row in rows.values() if row["result"] is not None and row["result"].success)
     print(f"\ngrid: {n_ok} of {len(rows)} plans converged and verified")
     results_targets = []
@@ -217,7 +239,7 @@ def main(argv=None) -> int:
     write_results("bench_levelup_quick" if args.quick else "bench_levelup", {
         "benchmark": "bench_levelup", "quick": args.quick, "machine": mach, "start_altitude_m": h0,
         "settings": repr(PlannerSettings()), "grid": [row_json(row) for row in rows.values()],
-        "converged": n_ok, "plans": len(rows), "baseline": baseline, "targets": results_targets,
+        "converged": n_ok, "plans": len(rows), "baseline": baseline, "warm_loop": loop, "targets": results_targets,
         "total_time_s": total})
     return 0
 

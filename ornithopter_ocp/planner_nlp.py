@@ -59,7 +59,7 @@ class PlannerSettings:
     tail_range: float = math.radians(10.0)
     rate_limit: float = math.radians(30.0)
     altitude_scale: float = 0.1
-    rate_weight: float = 1.0
+    rate_weight: float = 3.0
     overshoot_weight: float = 1.0
 
     def __post_init__(self) -> None:
