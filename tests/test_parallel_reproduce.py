@@ -81,6 +81,13 @@ def test_bad_job_counts_are_refused_before_any_work(tmp_path, jobs):
     assert not (tmp_path / "out").exists()
 
 
+def test_a_bad_job_count_in_the_environment_is_refused_before_any_work(tmp_path, monkeypatch):
+    monkeypatch.setenv("ORNITHOPTER_OCP_JOBS", "0")
+    with pytest.raises(ValueError, match="ORNITHOPTER_OCP_JOBS"):
+        reproduce(tmp_path / "out", stream=io.StringIO())
+    assert not (tmp_path / "out").exists()
+
+
 def test_cli_jobs_flag_is_checked(tmp_path, capsys):
     assert main(["reproduce", "--jobs", "0", "--out", str(tmp_path / "out")]) == 2
     assert "--jobs" in capsys.readouterr().err

@@ -124,6 +124,24 @@ def _with_needs(plan, only) -> set:
     return chosen
 
 
+def _to_run(plan, manifest: dict, keys: dict, out: Path, *, only, chosen, force: bool, say) -> tuple[list, int]:
+    """The stages to run, in plan order, and the exit code of the skipped ones (2 if one failed a check)."""
+    todo, code = [], 0
+    for i, stage in enumerate(plan, start=1):
+        if only is not None and stage.name not in only:
+            continue
+        rec = manifest["stages"].get(stage.name, {})
+        # --force reruns the chosen stages; the stages they need still only run when not up to date
+        forced = force and (chosen is None or stage.name in chosen)
+        if not forced and _up_to_date(out, rec, keys[stage.name], stage.files, say):
+            say(f"[{i}/{len(plan)}] {stage.name}: up to date (skipped; --force reruns)")
+            if rec.get("exit_code", 0):
+                code = 2
+            continue
+        todo.append(stage.name)
+    return todo, code
+
+
 def check_output_folder(out: str | Path) -> None:
     """Raise ``ValueError`` naming the folder unless it is (or can be made) a writable folder."""
     if str(out).strip() == "":
@@ -172,6 +190,7 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
     stream = stream or sys.stdout
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ValueError(f"jobs = {jobs!r}; expected a whole number of worker processes >= 1")
+    jobs = default_jobs() if jobs is None else jobs  # (a bad $ORNITHOPTER_OCP_JOBS is refused here, before any work)
     check_output_folder(out)  # before Path(''), which would be the current folder
     out = Path(out)
     scen = load_scenario(scenario, quick=quick)
@@ -188,7 +207,6 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
     manifest = _read_manifest(manifest_path, say)
     vehicle_text = Path(scen.vehicle_path).read_text()
     plan = stage_plan()
-    code = 0
     for stage in plan:
         if stage.load is not None:
             ctx.loaders[stage.name] = stage.load
@@ -196,22 +214,9 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
     if only is not None:
         only = _with_needs(plan, only)
     index = {stage.name: i for i, stage in enumerate(plan, start=1)}
-    keys, todo = {}, []
-    for stage in plan:
-        keys[stage.name] = key = _hash(vehicle_text, scen.stage_inputs(*stage.sections),
-                                       {"quick": quick, "stage": stage.name})
-        rec = manifest["stages"].get(stage.name, {})
-        prefix = f"[{index[stage.name]}/{len(plan)}] {stage.name}"
-        if only is not None and stage.name not in only:
-            continue
-        # --force reruns the chosen stages; the stages they need still only run when not up to date
-        forced = force and (chosen is None or stage.name in chosen)
-        if not forced and _up_to_date(out, rec, key, stage.files, say):
-            say(f"{prefix}: up to date (skipped; --force reruns)")
-            if rec.get("exit_code", 0):
-                code = 2
-            continue
-        todo.append(stage.name)
+    keys = {stage.name: _hash(vehicle_text, scen.stage_inputs(*stage.sections), {"quick": quick, "stage": stage.name})
+            for stage in plan}
+    todo, code = _to_run(plan, manifest, keys, out, only=only, chosen=chosen, force=force, say=say)
 
     def started(name):
         say(f"[{index[name]}/{len(plan)}] {name}: running")
@@ -229,7 +234,6 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
         ctx.log.add("stages", {name: {"seconds": seconds}})
         atomic_write_bytes(manifest_path, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
 
-    jobs = default_jobs() if jobs is None else int(jobs)
     if jobs > 1 and len(todo) > 1:
         from .parallel import run_stages
 
