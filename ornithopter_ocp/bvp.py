@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .collocation import Mesh, Transcription, coefficients, interpolate_nodes
+from .collocation import Mesh, Transcription, coefficients, interpolate_nodes, map_threads
 from .model import ModelDescription
 from .newton import SparseNewton
 from .solver import NlpSolver
@@ -57,6 +57,7 @@ class PeriodicSystem:
     name: str = "system"
     expandable: bool = True
     twin: ca.Function | None = None
+    _maps: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         f, d = self.flow, self.description
@@ -87,6 +88,18 @@ class PeriodicSystem:
             Parameter vector.
         """
         return self.description.period.period_of(self.description.param_names, p)
+
+    def mapped_flow(self, n: int) -> ca.Function:
+        """``flow`` mapped over ``n`` points (on the collocation's threads), built once per size.
+
+        Parameters
+        ----------
+        n : int
+            Number of points.
+        """
+        if n not in self._maps:
+            self._maps[n] = self.flow.map(n, "thread", map_threads())
+        return self._maps[n]
 
     @property
     def differentiable(self) -> "PeriodicSystem":
@@ -393,7 +406,7 @@ class PeriodicBVP:
         desc = self.system.description
         idx = [desc.index("outputs", n) for n in self.quad_outputs]
         T = guess.period
-        out = self.system.flow.map(s.size)(s[None, :] * T, X, np.asarray(guess.p, float))
+        out = self.system.mapped_flow(s.size)(s[None, :] * T, X, np.asarray(guess.p, float))
         ys = np.asarray(out[1], float)[idx]
         inc = 0.5 * (ys[:, 1:] + ys[:, :-1]) * np.diff(s) * T
         return np.concatenate([np.zeros((len(idx), 1)), np.cumsum(inc, axis=1)], axis=1)

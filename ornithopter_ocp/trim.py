@@ -372,7 +372,7 @@ def orbit_means(system, orbit) -> dict:
     """
     mesh = orbit.mesh
     idx = mesh.collocation_index()
-    out = system.flow.map(idx.size)(orbit.t[idx][None, :], orbit.X[:, idx], orbit.p)
+    out = system.mapped_flow(idx.size)(orbit.t[idx][None, :], orbit.X[:, idx], orbit.p)
     Y = np.asarray(out[1], float)
     w = mesh.quadrature_weights()
     names = system.description.output_names

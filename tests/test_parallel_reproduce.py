@@ -44,7 +44,15 @@ def test_two_workers_write_the_files_of_a_serial_run(tmp_path):
     assert again.getvalue().count("up to date") == 4
 
 
-def test_ctrl_c_stops_the_workers_and_records_the_running_stages_as_not_done(tmp_path):
+@pytest.fixture
+def sigint_raises():
+    """Ctrl-C raises KeyboardInterrupt here even when the test run itself ignores SIGINT (a background job)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_stops_the_workers_and_records_the_running_stages_as_not_done(tmp_path, sigint_raises):
     """SIGINT to the parent while the workers run levelup and modes: KeyboardInterrupt within seconds, no
     worker left, the manifest lists only the trim (finished before the interrupt)."""
     manifest = tmp_path / "manifest.json"
