@@ -185,7 +185,9 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
         then loaded from their files).
     jobs : int, optional
         Stages run at once, each in a worker process (:mod:`~ornithopter_ocp.study.parallel`); 1 runs them
-        in order in this process. Default :func:`default_jobs`. The files are the same either way.
+        in order in this process. Default :func:`default_jobs`. The files are the same either way. The
+        workers are spawned, so a script that calls this with more than one job needs the usual
+        ``if __name__ == "__main__":`` guard around its top-level code.
     """
     stream = stream or sys.stdout
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
