@@ -105,6 +105,7 @@ def _priorities(plan, todo: list, out: Path) -> dict:
 
 
 def _stop(procs) -> None:
+    procs = [p for p in procs if p.pid is not None]  # an interrupt may come before every worker started
     for p in procs:
         if p.is_alive():
             p.terminate()
