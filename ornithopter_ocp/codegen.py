@@ -160,12 +160,14 @@ def _background(compiler: str, flags, src: Path, lib: Path) -> None:
               f"mv {q(str(tmp))} {q(str(lib))} && "
               f"(echo \"$(cat {q(str(tmp))}.sum)  {q(lib.name)}\" > {q(str(lib.with_suffix('.sha256')))}) ; "
               f"rm -f {q(str(tmp))} {q(str(tmp))}.sum {q(str(src))}")
-    # at the lowest priority: it takes only CPU time the foreground work leaves (measured: a first `reproduce`
-    # on two workers with six such builds competing for the two cores took 3 min 8 s)
+    # at the lowest priority, so that it takes only CPU time the foreground work leaves; in a process group of
+    # its own (a Ctrl-C to the foreground job does not stop it) but in this session: a new session would be a
+    # new scheduler autogroup, where nice does not count against this one (measured: three such builds took
+    # 50-70 % of a core each during a first `reproduce`)
     nice = ["nice", "-n", "19"] if shutil.which("nice") else []
     try:
         subprocess.Popen([*nice, "sh", "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                         start_new_session=True)
+                         process_group=0)
     except OSError:
         pass
 
