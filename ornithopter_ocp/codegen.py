@@ -6,7 +6,10 @@ reference vehicle's ``flow`` + Jacobian (1 MB of C): ``-O0`` compiles in about 1
 about 38 us, ``-O1`` takes 15-20 s and evaluates in about 19 us, ``-O2`` about 21 s for the same speed.
 So a missing library is built at ``-O0`` at once and, unless ``ORNITHOPTER_OCP_BACKGROUND_COMPILE=0``,
 an ``-O1`` build is started in the background for later runs (it replaces the ``-O0`` one in the cache
-when it is done); the CasADi virtual machine is the fallback when no compiler works.
+when it is done), at the lowest CPU priority; the CasADi virtual machine is the fallback when no compiler
+works. (Measured later, on a slower day of the same machine, for the 2 MB ``flow`` + Jacobian of the
+paper vehicle: ``-O0`` 6 s, ``-O1`` 43 s, of which register allocation 37 s; the Jacobian evaluates in
+128 us at ``-O0`` against 37 us at ``-O1``.)
 
 Cache (``$ORNITHOPTER_OCP_CACHE``, else ``$XDG_CACHE_HOME/ornithopter-ocp``, else
 ``~/.cache/ornithopter-ocp``): the file name holds a hash of the serialised Function, the CasADi
