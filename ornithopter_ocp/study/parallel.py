@@ -68,7 +68,8 @@ def _worker(args: dict, tasks, results) -> None:
         stage = plan[name]
         t0 = time.perf_counter()
         try:
-            for n in stage.needs:  # upstream values of this process, else from the upstream files
+            ctx.values.clear()  # upstream values from the upstream files, as in a serial run
+            for n in stage.needs:
                 ctx.value(n)
             res = stage.run(ctx)
             msg = {"name": name, "summary": res.summary, "files": res.files, "exit_code": res.exit_code,
