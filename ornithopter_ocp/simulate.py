@@ -259,8 +259,8 @@ def _cvodes_segment(model: Model, sched: TailSchedule, t_a: float, t_grid: np.nd
     at the step sizes these tolerances need; no Jacobians). Measured for a 20 s flight at rtol 1e-10:
     BDF on the SX right-hand side 4.7 s, Adams 3.5 s, Adams on the compiled flow well under a second; the
     end states agree to 1e-7."""
-    comp = model.compiled_flow() if model.options.get("backend", "compiled") != "sx" else None
-    if comp is not None and comp.compiled:
+    comp = model.compiled_flow()  # the VM's SX flow for backend "sx" or without a compiler (compiled False)
+    if comp.compiled:
         ts = ca.SX.sym("t")
         tail = ca.Function("tail_pitch", [ts], [sched.expr(ts, t_a)], ["t"], ["tail_pitch"])
         t, x, p = ca.MX.sym("t"), ca.MX.sym("x", model.nx), ca.MX.sym("p", len(model.param_names))

@@ -93,6 +93,19 @@ class StudyContext:
             self.values[name] = loader(self)
         return self.values[name]
 
+    def load_needs(self, stage: "Stage") -> None:
+        """Before ``stage`` runs: drop every value held and load those it needs from their files, so that a
+        stage's output does not depend on whether its upstream ran in this process, another or an earlier run.
+
+        Parameters
+        ----------
+        stage : Stage
+            The stage about to run.
+        """
+        self.values.clear()
+        for n in stage.needs:
+            self.value(n)
+
     def write_json(self, name: str, data: dict) -> str:
         """Write ``out/name`` deterministically (wall times to the run log); returns its SHA-256."""
         digest = write_stable_json(self.out / name, data, self.log)

@@ -68,9 +68,7 @@ def _worker(args: dict, tasks, results) -> None:
         stage = plan[name]
         t0 = time.perf_counter()
         try:
-            ctx.values.clear()  # upstream values from the upstream files, as in a serial run
-            for n in stage.needs:
-                ctx.value(n)
+            ctx.load_needs(stage)
             res = stage.run(ctx)
             msg = {"name": name, "summary": res.summary, "files": res.files, "exit_code": res.exit_code,
                    "seconds": time.perf_counter() - t0, "log": ctx.log.entries}

@@ -18,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..interrupts import interruptible
 from ..results import atomic_write_bytes
 from .context import StudyContext
 from .io import file_sha256
@@ -236,23 +237,23 @@ def reproduce(out: str | Path = "results", *, config: str | Path | None = None, 
         ctx.log.add("stages", {name: {"seconds": seconds}})
         atomic_write_bytes(manifest_path, (json.dumps(manifest, indent=1, sort_keys=True) + "\n").encode())
 
-    if jobs > 1 and len(todo) > 1:
-        from .parallel import run_stages
+    # one guard over every stage: an interrupt that CasADi swallowed outside a solver's own guard (while a
+    # model or a problem was being built) still ends the run as interrupted, at the next guard or here
+    with interruptible() as guard:
+        if jobs > 1 and len(todo) > 1:
+            from .parallel import run_stages
 
-        run_stages(plan, todo, jobs=jobs, say=say, on_start=started, on_done=lambda m: finished(**m),
-                   args={"scenario": scenario, "config": config, "quick": quick, "out": str(out)})
-    else:
-        by = {s.name: s for s in plan}
-        for name in todo:
-            started(name)
-            t0 = time.perf_counter()
-            # upstream values from the upstream files, as in a worker or a resumed run: the files of a stage
-            # do not depend on how the study was split into runs and processes
-            ctx.values.clear()
-            for n in by[name].needs:
-                ctx.value(n)
-            result = by[name].run(ctx)
-            finished(name, result.summary, result.files, result.exit_code, time.perf_counter() - t0)
+            run_stages(plan, todo, jobs=jobs, say=say, on_start=started, on_done=lambda m: finished(**m),
+                       args={"scenario": scenario, "config": config, "quick": quick, "out": str(out)})
+        else:
+            by = {s.name: s for s in plan}
+            for name in todo:
+                started(name)
+                t0 = time.perf_counter()
+                ctx.load_needs(by[name])
+                result = by[name].run(ctx)
+                guard.check()  # before the stage is recorded as done
+                finished(name, result.summary, result.files, result.exit_code, time.perf_counter() - t0)
     write_report(out, ctx.scenario)
     ctx.log.write()
     say(f"report -> {out / 'REPORT.md'}")
