@@ -26,6 +26,7 @@ import numpy as np
 
 from .collocation import Mesh, Transcription, coefficients, interpolate_nodes, map_threads
 from .model import ModelDescription
+from .bvp_split import split_newton_functions
 from .newton import SparseNewton
 from .solver import NlpSolver
 
@@ -237,10 +238,43 @@ class PeriodicBVP:
         xdot, y = sysm.evaluate(s_ * T_expr, xa[:nx], ptr[:npar])
         rhs = ca.vertcat(xdot, *[y[i] for i in q_idx]) if nq else xdot
         ode = ca.Function("periodic_ode", [s_, xa, ptr], [rhs], ["s", "x", "p"], ["xdot"])
-        tr = Transcription(ode, intervals=mesh.intervals, degree=mesh.degree, scheme=mesh.scheme, horizon=horizon,
-                           symbolic="SX" if sysm.expandable else "MX", time_input="normalized")
-        self.transcription = tr
+        self._horizon = horizon
 
+        def transcribe(symbolic, rhs_input=False):
+            return Transcription(ode, intervals=mesh.intervals, degree=mesh.degree, scheme=mesh.scheme,
+                                 horizon=horizon, symbolic=symbolic, time_input="normalized", rhs_input=rhs_input)
+
+        tr = self.transcription = transcribe("SX" if sysm.expandable else "MX")
+        eq = self._equations(tr, sym)
+        z, par, g = eq["z"], eq["par"], eq["g"]
+        self.groups = eq["groups"]
+        self.nz, self.nw, self.ng, self.npar = z.numel(), tr.w.numel(), g.numel(), par.numel()
+        self._layout = {"p": npar, "targets": len(self.targets), "start": len(eq["cyc"])}
+        self._means = ca.Function("cycle_means", [z, par], [eq["means"], eq["p_eff"], eq["period"]], ["z", "par"],
+                                  ["means", "p", "period"])
+        self.residual = ca.Function("bvp_residual", [z, par], [g], ["z", "par"], ["g"])
+        self._nlp = {"x": z, "p": par, "g": g}
+        self._ipopt_options = dict(ipopt_options or {})
+        self._nlp_solver = None
+        if self.square:
+            if sysm.expandable:
+                J = ca.vertcat(ca.jacobian(eq["g_sparse"], z), *[r.T for _, _, r in eq["linear"]])
+                jac = ca.Function("bvp_jacobian", [z, par], [g, J], ["z", "par"], ["g", "jac_g_z"])
+            else:
+                # the compiled ode evaluated apart from the equations' algebra (SX): see bvp_split
+                self.residual, jac = split_newton_functions(ode, tr, self._equations(transcribe("SX", True),
+                                                                                     ca.SX.sym))
+            self.newton = SparseNewton(self.residual, jac)
+            self._nlp["f"] = 0.0 * g[0]
+        else:
+            self._nlp["f"] = eq["means"][self.quad_outputs.index(self.objective[5:])]
+            self.newton = None
+        self._cyc, self._per = eq["cyc"], eq["per"]
+
+    def _equations(self, tr: Transcription, sym) -> dict:
+        """The unknowns, parameters and equations (named groups) of this problem on a transcription."""
+        desc = self.system.description
+        nx, npar = self.nx, len(desc.params)
         z_free = sym("z_free", len(self.free))
         z_T = sym("period", 1 if self.free_period else 0)
         par_p = sym("p_fixed", npar)
@@ -251,7 +285,7 @@ class PeriodicBVP:
         p_eff = ca.vertcat(*[z_free[self.free.index(n)] if n in self.free else par_p[i]
                              for i, n in enumerate(desc.param_names)]) if npar else par_p
         ptr_eff = ca.vertcat(p_eff, z_T) if self.free_period else p_eff
-        period_expr = horizon(ptr_eff)
+        period_expr = self._horizon(ptr_eff)
         means = (tr.x_end[nx:] - tr.x_start[nx:]) / period_expr
         parts = [("collocation", tr.defects), ("continuity", tr.continuity),
                  ("periodicity", tr.x_end[per] - tr.x_start[per]),
@@ -277,31 +311,16 @@ class PeriodicBVP:
             step = sym("step")
             linear.append(("arclength", ca.dot(tangent, z - z_prev) - step, tangent))
             extra_par += [tangent, z_prev, step]
-        self.groups, off = {}, 0
+        groups, off = {}, 0
         for name, expr in parts + [(n, e) for n, e, _ in linear]:
-            self.groups[name] = slice(off, off + expr.numel())
+            groups[name] = slice(off, off + expr.numel())
             off += expr.numel()
         g_sparse = ca.vertcat(*[e for _, e in parts])
         par = ca.vertcat(par_p, par_target, par_start, *extra_par)
         g_sparse, means = ca.substitute([g_sparse, means], [tr.p], [ptr_eff])
         g = ca.vertcat(g_sparse, *[e for _, e, _ in linear])
-        self.nz, self.nw, self.ng, self.npar = z.numel(), tr.w.numel(), g.numel(), par.numel()
-        self._layout = {"p": npar, "targets": len(self.targets), "start": len(cyc)}
-        self._means = ca.Function("cycle_means", [z, par], [means, p_eff, period_expr], ["z", "par"],
-                                  ["means", "p", "period"])
-        self.residual = ca.Function("bvp_residual", [z, par], [g], ["z", "par"], ["g"])
-        self._nlp = {"x": z, "p": par, "g": g}
-        self._ipopt_options = dict(ipopt_options or {})
-        self._nlp_solver = None
-        if self.square:
-            J = ca.vertcat(ca.jacobian(g_sparse, z), *[r.T for _, _, r in linear])
-            jac = ca.Function("bvp_jacobian", [z, par], [g, J], ["z", "par"], ["g", "jac_g_z"])
-            self.newton = SparseNewton(self.residual, jac)
-            self._nlp["f"] = 0.0 * g[0]
-        else:
-            self._nlp["f"] = means[self.quad_outputs.index(self.objective[5:])]
-            self.newton = None
-        self._cyc, self._per = cyc, per
+        return {"z": z, "par": par, "g": g, "g_sparse": g_sparse, "linear": linear, "means": means, "p_eff": p_eff,
+                "ptr": ptr_eff, "period": period_expr, "groups": groups, "cyc": cyc, "per": per, "tr": tr}
 
     @property
     def nlp_solver(self) -> NlpSolver:
@@ -418,7 +437,7 @@ class PeriodicBVP:
         ``fallback``), IPOPT otherwise; never raises on failure (the solution says ``converged``)."""
         lo, hi = self.bounds()
         z0 = np.asarray(z0, float)
-        iters, dt, status, lu, lam_out = 0, 0.0, "", None, None
+        iters, dt, status, lu, lam_out, g = 0, 0.0, "", None, None, None
         ok = False
         if self.square:
             # a warm step from this problem's last converged solution starts from its factorisation (checked
@@ -428,6 +447,7 @@ class PeriodicBVP:
             res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi, lu0=lu0)
             z, ok, status, iters, dt, lu = (res.z, res.converged, f"newton: {res.status}", res.iterations,
                                             res.solve_time_s, res.lu)
+            g = res.r
             self._last = (z[:self.nw].copy(), lu) if ok and lu is not None else None
             method = "newton"
         if not ok and (fallback or not self.square):
@@ -444,7 +464,9 @@ class PeriodicBVP:
             status = f"{status}; ipopt: {sol.status}" if status else sol.status
             method = "newton+ipopt" if self.square else "ipopt"
             lam_out = (sol.lam_x, sol.lam_g)
-        g = np.asarray(self.residual(z, par), float).ravel()
+            g = res.r if self.square and sol.success and res.converged else None
+        if g is None:  # Newton's last residual is at z; otherwise evaluate it
+            g = np.asarray(self.residual(z, par), float).ravel()
         residuals = {name: float(np.abs(g[sl]).max()) for name, sl in self.groups.items() if g[sl].size}
         means, p, period = (np.asarray(v, float).ravel() for v in self._means(z, par))
         W = z[:self.nw].reshape(self.mesh.points, self.nxa).T

@@ -132,6 +132,10 @@ class Transcription:
         normalised time s in [0, 1] (then the ode maps s to t itself; with a horizon that depends
         on free parameters this keeps the nodes' first input constant, which makes derivatives of a
         compiled ode much cheaper).
+    rhs_input : bool
+        Leave the ode's values at the collocation points as a symbol :attr:`f_col` (nx x N d) instead of
+        calling the ode: the equations' algebra alone, for evaluating a compiled ode apart (the ode is
+        then used for its sizes only; without controls).
 
     Attributes
     ----------
@@ -150,7 +154,8 @@ class Transcription:
     """
 
     def __init__(self, ode: ca.Function, *, intervals: int, degree: int, scheme: str = "legendre", horizon,
-                 t0: float = 0.0, symbolic: str = "SX", time_input: str = "absolute", controls: int = 0):
+                 t0: float = 0.0, symbolic: str = "SX", time_input: str = "absolute", controls: int = 0,
+                 rhs_input: bool = False):
         n_in = 4 if controls else 3
         if ode.n_in() != n_in or ode.n_out() != 1:
             raise ValueError(f"ode {ode.name()!r} has {ode.n_in()} inputs and {ode.n_out()} outputs; "
@@ -188,7 +193,13 @@ class Transcription:
         # a compiled ODE, mapped over two threads: its Jacobian map inherits them)
         idx_col = np.array([k * (d + 1) + r for k in range(n) for r in range(1, d + 1)])
         mapped = (lambda m: ode.map(m)) if symbolic == "SX" else (lambda m: ode.map(m, "thread", map_threads()))
-        if self.nu:
+        self.f_col = None
+        if rhs_input:
+            if self.nu:
+                raise ValueError("rhs_input = True needs an ode without controls")
+            self.u = sym("u", 0)
+            f_col = self.f_col = sym("f_col", nx, idx_col.size)
+        elif self.nu:
             self.u = sym("u", self.nu * n)
             U = ca.reshape(self.u, self.nu, n)
             u_col = ca.horzcat(*[U[:, k] for k in range(n) for _ in range(d)])
