@@ -38,6 +38,7 @@ class NewtonResult:
     solve_time_s: float
     history: list = field(default_factory=list)  #: max |F| per iteration
     lu: object = field(default=None, repr=False)  #: the last factorisation used (possibly of an earlier iterate)
+    r: np.ndarray | None = field(default=None, repr=False)  #: F at z (None when not evaluated there)
 
 
 class SparseNewton:
@@ -220,7 +221,8 @@ class SparseNewton:
                 dz_next = dz_bar if lam == 1.0 and norm_bar <= 0.1 * norm_dz else None
         return NewtonResult(z=z, converged=converged, status=status, iterations=len(history) - 1,
                             residual=history[-1] if history else float("nan"),
-                            solve_time_s=time.perf_counter() - t0, history=history, lu=lu)
+                            solve_time_s=time.perf_counter() - t0, history=history, lu=lu,
+                            r=r if r is not None and r.size == z.size else None)
 
 
 def _fraction_to_boundary(z, dz, lo, hi, tau: float = 0.995) -> float:
