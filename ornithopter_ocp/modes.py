@@ -29,6 +29,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .buffered import BufferedMap
 from .collocation import interpolate_nodes, map_threads
 from .floquet import (FLOQUET_TOL, FloquetError, FloquetResult, Mode, analyse_orbit, mesh_change_check,
                       sensitivity_check)
@@ -158,13 +159,13 @@ def variational_jacobians(model, trim, refinement: int = VARIATIONAL_REFINEMENT)
     idx = mesh.collocation_index()
     X = interpolate_nodes(trim.mesh, trim.X, s[idx])
     npar = len(model.description.params)
-    key = ("flow_jac_xu_map", idx.size)
-    if key not in model.cache:  # built once per model and size
-        model.cache[key] = model.compiled_jacobian().function.map(idx.size, "thread", map_threads())
-    _, A, _ = model.cache[key](s[idx] * trim.period_s, X, trim.orbit.p[npar:], trim.orbit.p[:npar])
+    key = ("flow_jac_xu_buffered", idx.size)
+    if key not in model.cache:  # built once per model and size; evaluated into its own arrays
+        model.cache[key] = BufferedMap(model.compiled_jacobian().function, idx.size, ["A"], map_threads())
+    A = model.cache[key](s[idx] * trim.period_s, X.T, trim.orbit.p[npar:], trim.orbit.p[:npar])["A"]
     nx = model.nx
     out = np.zeros((s.size - 1, nx, nx))
-    out[idx] = np.asarray(A, float).reshape(nx, idx.size, nx).transpose(1, 0, 2)
+    out[idx] = A.reshape(idx.size, nx, nx).transpose(0, 2, 1)  # column-major per point
     return mesh, out
 
 

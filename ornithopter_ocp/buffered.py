@@ -1,0 +1,69 @@
+"""A CasADi Function mapped over many points and evaluated straight into NumPy arrays.
+
+Calling a mapped Function from Python converts every input to a ``DM`` and every output back; for the
+vehicle's compiled Jacobian at 576 points that is about 2 ms of a 6 ms call (20 736 output numbers).
+CasADi's ``Function.buffer()`` evaluates into memory it is given instead: here, NumPy arrays owned by
+the :class:`BufferedMap`, laid out point by point (each point's inputs and outputs contiguous, CasADi's
+column-major order within a point).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["BufferedMap"]
+
+
+class BufferedMap:
+    """``fn`` mapped over ``n`` points on threads, evaluated into owned arrays.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        The per-point Function (dense inputs and requested outputs).
+    n : int
+        Points.
+    outputs : sequence of str
+        The outputs computed (the others are not written).
+    threads : int
+        Threads of the map.
+    """
+
+    def __init__(self, fn: ca.Function, n: int, outputs, threads: int = 1):
+        self.n = int(n)
+        self.function = fn.map(self.n, "thread", int(threads))
+        self._buffer, self._eval = self.function.buffer()
+        self._args = []
+        for i in range(fn.n_in()):
+            if not fn.sparsity_in(i).is_dense():
+                raise ValueError(f"input {fn.name_in(i)!r} of {fn.name()!r} is sparse; expected dense inputs")
+            a = np.zeros((self.n, fn.nnz_in(i)))
+            self._buffer.set_arg(i, memoryview(a))
+            self._args.append(a)
+        self._res = {}
+        for name in outputs:
+            i = fn.index_out(name)
+            if not fn.sparsity_out(i).is_dense():
+                raise ValueError(f"output {name!r} of {fn.name()!r} is sparse; expected a dense output")
+            r = np.zeros((self.n, fn.nnz_out(i)))
+            self._buffer.set_res(i, memoryview(r))
+            self._res[name] = r
+        self._fn = fn
+
+    def __call__(self, *args) -> dict:
+        """Evaluate at the points; returns name -> (n, nnz) arrays, overwritten by the next call.
+
+        Parameters
+        ----------
+        *args : array_like
+            One per input: (n, nnz) rows per point, or (nnz,) shared by every point.
+        """
+        if len(args) != len(self._args):
+            raise ValueError(f"{len(args)} inputs for {self._fn.name()!r}; expected {len(self._args)}")
+        for a, v in zip(self._args, args):
+            a[...] = np.asarray(v, float).reshape(-1, a.shape[1]) if np.size(v) != a.shape[1] else np.ravel(v)
+        self._eval()
+        if self._buffer.ret() != 0:
+            raise RuntimeError(f"evaluation of {self.function.name()!r} failed (return code {self._buffer.ret()})")
+        return self._res
