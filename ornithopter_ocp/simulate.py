@@ -211,7 +211,8 @@ def _outputs(model: Model, t, x, u, p) -> dict:
 
 
 def simulate(model: Model, x0, duration: float, tail: TailSchedule | float, p=None, *, t0: float = 0.0,
-             steps_per_period: int = 64, compiled: bool = True, horizon_fn: ca.Function | None = None) -> SimulationResult:
+             steps_per_period: int = 64, compiled: bool = True, horizon_fn: ca.Function | None = None,
+             outputs: bool = True) -> SimulationResult:
     """Simulate with the fixed-step RK4 Function.
 
     Parameters
@@ -233,6 +234,8 @@ def simulate(model: Model, x0, duration: float, tail: TailSchedule | float, p=No
         Use the right-hand side compiled to C (cached); the CasADi VM otherwise.
     horizon_fn : casadi.Function, optional
         A prebuilt :func:`rk4_horizon_function` of the right length (reused between calls).
+    outputs : bool
+        Evaluate the outputs along the flight (``result.outputs``; an empty dict when False).
     """
     x0, p = _validate(model, x0, duration, p)
     sched = tail if isinstance(tail, TailSchedule) else TailSchedule.constant(float(tail))
@@ -249,7 +252,7 @@ def simulate(model: Model, x0, duration: float, tail: TailSchedule | float, p=No
     u = sched.value(t)
     res = SimulationResult(t=t, x=X, tail_pitch=u, p=p, param_names=model.param_names, state_names=model.state_names,
                            schedule=sched, method="rk4", steps_per_period=steps_per_period, wall_time_s=wall)
-    res.outputs = _outputs(model, t, X, u, p)
+    res.outputs = _outputs(model, t, X, u, p) if outputs else {}
     return res
 
 

@@ -27,7 +27,7 @@ from .interrupts import interruptible
 from .bvp import NodeGuess
 from .collocation import Mesh
 from .refine import PERIODICITY_TOL, ProblemCache, solve_verified
-from .simulate import simulate
+from .simulate import rk4_horizon_function, simulate
 from .solver import SolverError
 from .trim_result import MEAN_KEYS, TrimResult
 
@@ -108,7 +108,11 @@ def cold_guess(model, theta: np.ndarray, speed: float, alpha: float, altitude: f
     x0 = model.start_state(airspeed=speed, alpha=alpha, altitude=altitude)
     T = model.period_of(p)
     n = 64
-    sim = simulate(model, x0, 2 * T, float(u[0]), p, steps_per_period=n, compiled=True)
+    key = ("cold_guess_rk4", n)
+    if key not in model.cache:  # two periods of n steps, built once per model
+        model.cache[key] = rk4_horizon_function(model, 2 * n, n, compiled=True)
+    sim = simulate(model, x0, 2 * T, float(u[0]), p, steps_per_period=n, compiled=True, horizon_fn=model.cache[key],
+                   outputs=False)
     xs = sim.x[n:].copy()
     d = model.description
     for name, value in model.position_start(altitude).items():
