@@ -11,12 +11,13 @@ mapped library call. Here instead:
   from one threaded mapped call of the compiled ODE at the points ``(x_i(z), p(z, par))``;
 * the Jacobian is the chain rule ``dg/dz = dg/dz|_F + dg/dF dF/dw dw/dz``, assembled by an SX Function of
   ``(z, par, F, DF)`` with ``DF_i = df/d(x, p)`` at each point from one threaded mapped call of the ODE's
-  Jacobian (the library's own). The assembly is the SX Jacobian of ``g(z, par, F0 + DF (w(z) - w0))`` at
-  ``w0 = w(z)``, which is the exact Jacobian with its exact sparsity.
+  Jacobian (the library's own): sparse SX products, ``DF`` block diagonal and ``dw/dz`` a selection of
+  unknowns, so the exact Jacobian with its exact sparsity.
 
-Both agree with CasADi's derivative of the whole MX graph to rounding (tested); for the reference
-vehicle on a 48 x 6 mesh the residual takes about 1.8 ms instead of 2.9 ms and the Jacobian about 5 ms
-instead of 12 ms. Nothing here knows about ornithopters.
+Both agree with CasADi's derivative of the whole MX graph to rounding (tested). Measured for the reference
+vehicle's trim problem on a 48 x 6 mesh (this 2-core machine): residual 1.2-1.4 ms instead of 2.3 ms,
+Jacobian 8.5 ms instead of 19.8 ms, problem build 0.15 s instead of 0.17 s. Nothing here knows about
+ornithopters.
 """
 
 from __future__ import annotations
@@ -62,14 +63,13 @@ def split_newton_functions(ode: ca.Function, tr_mx: Transcription, eq: dict) -> 
     sp = J_.sparsity()
     nwp = sp.size2()
 
-    # the assembly: the SX Jacobian of the equations with F linearised about (F0, w0), then w0 = w(z)
+    # the assembly: the chain rule dg/dz|_F + dg/dF DF dw/dz with sparse SX products (DF block diagonal)
     DF = ca.SX.sym("DF", ca.repmat(sp, 1, ncol))
-    W0 = ca.SX.sym("w0", nwp, ncol)
+    DF_blocks = ca.diagcat(*[DF[:, i * nwp:(i + 1) * nwp] for i in range(ncol)])
     Wz = ca.vertcat(Xc, ca.repmat(ptr, 1, ncol))
-    F_lin = ca.horzcat(*[F[:, i] + ca.mtimes(DF[:, i * nwp:(i + 1) * nwp], Wz[:, i] - W0[:, i])
-                         for i in range(ncol)])
-    g_lin = ca.substitute(g_sparse, F, F_lin)
-    J = ca.substitute(ca.jacobian(g_lin, z), W0, Wz)
+    dW_dz = ca.jacobian(ca.vec(Wz), z)  # a selection of unknowns (constant)
+    dg_dF = ca.jacobian(g_sparse, ca.vec(F))
+    J = ca.jacobian(g_sparse, z) + ca.mtimes(dg_dF, ca.mtimes(DF_blocks, dW_dz))
     J = ca.vertcat(J, *rows)
     assembly = ca.Function("bvp_jacobian_assembly", [z, par, F, DF], [J], ["z", "par", "f_col", "df_col"],
                            ["jac_g_z"])
