@@ -126,6 +126,11 @@ def _cmd_levelup(args) -> int:
     trim = paper_trim(ctx.model, scen, search_others=False)
     target = lv.target_altitude_m if args.target_altitude is None else args.target_altitude
     duration = lv.duration_s if args.duration is None else args.duration
+    beats = round(duration / trim.period_s)
+    if beats >= 1 and abs(beats * trim.period_s - duration) > 1e-9 * max(1.0, duration):  # plans span whole wingbeats
+        print(f"levelup: duration {duration:g} s -> {beats} wingbeats ({beats * trim.period_s:g} s) for the replay "
+              "and the plan", file=sys.stderr)
+        duration = beats * trim.period_s
     steps = [math.degrees(v) for v in lv.replay_steps] if args.replay_steps_deg is None else args.replay_steps_deg
     settings = PlannerSettings(intervals_per_beat=args.intervals_per_beat, degree=args.degree,
                                tail_range=math.radians(args.delta_range_deg),

@@ -47,8 +47,14 @@ def test_trim_modes_and_levelup(out, capsys):
     assert sp["period_s"] < ph["period_s"] and not sp["branch_ambiguous"]
 
     h0 = 10.5
-    lv = _run(capsys, "levelup", "--out", str(out), "--target-altitude", str(h0 + 0.5), "--duration", "5")
+    # 5.03 s is not whole wingbeats at 7 Hz: the replay and the plan both fly 35 beats (5 s), and say so
+    assert main(["levelup", "--out", str(out), "--target-altitude", str(h0 + 0.5), "--duration", "5.03",
+                 "--config", str(FILE), "--json"]) == 0
+    captured = capsys.readouterr()
+    lv = json.loads(captured.out)
+    assert "duration 5.03 s -> 35 wingbeats (5 s)" in captured.err
     opt = lv["optimal"]
     assert opt["success"]
+    assert opt["duration_s"] == pytest.approx(5.0) and lv["replay"]["t_s"][-1] == pytest.approx(5.0)
     assert abs(opt["verification"]["final_altitude_error_m"]) < 0.01
     assert lv["start_altitude_m"] == pytest.approx(h0)
