@@ -154,9 +154,11 @@ def variational_jacobians(model, trim, refinement: int = VARIATIONAL_REFINEMENT)
         The variational mesh and ``df/dx`` at its collocation points (zero at the interval starts, which
         the condensation does not use).
     """
-    mesh = trim.mesh.refined(refinement)
-    s = mesh.nodes()
-    idx = mesh.collocation_index()
+    mkey = ("variational_mesh", trim.mesh, int(refinement))
+    if mkey not in model.cache:  # the refined mesh's nodes, built once per trim mesh
+        fine = trim.mesh.refined(refinement)
+        model.cache[mkey] = (fine, fine.nodes(), fine.collocation_index())
+    mesh, s, idx = model.cache[mkey]
     X = interpolate_nodes(trim.mesh, trim.X, s[idx])
     npar = len(model.description.params)
     key = ("flow_jac_xu_buffered", idx.size)
