@@ -29,6 +29,7 @@ from .equations import (OUTPUT_NAMES, PARAM_NAMES, PARAM_UNITS, STATE_NAMES, STA
                         flight_functions)
 from .kinematics import SINUSOID, FlappingSchedule
 from .mass import mass_properties_expr
+from .model_derivatives import CompiledDerivatives
 from .vehicle import Vehicle, load_vehicle
 
 __all__ = ["STATE_NAMES", "PARAM_NAMES", "OUTPUT_NAMES", "Model", "build_model", "describe"]
@@ -110,7 +111,7 @@ def describe(vehicle: Vehicle, *, wind: bool = False) -> ModelDescription:
 
 
 @dataclass(frozen=True)
-class Model:
+class Model(CompiledDerivatives):
     """The vehicle's longitudinal model as named CasADi Functions and its description.
 
     Attributes
@@ -336,92 +337,6 @@ class Model:
         p = self.default_p if p is None else np.asarray(p, float).ravel()
         u = self.default_u if u is None else np.atleast_1d(np.asarray(u, float)).ravel()
         return np.concatenate([p, u])
-
-    def hessian_function(self) -> ca.Function:
-        """``flow_hess(t, x, u, p, lam) -> H``: the Hessian of ``lam . xdot`` with respect to the periodic
-        states and the controls (the cyclic states enter nothing), for exact-Hessian optimal control."""
-        if "hessian_function" not in self.cache:
-            d = self.description
-            t, x, u, p = ca.SX.sym("t"), ca.SX.sym("x", self.nx), ca.SX.sym("u", len(d.controls)), \
-                ca.SX.sym("p", len(d.params))
-            lam = ca.SX.sym("lam", self.nx)
-            xdot, _ = self.flow(t, x, u, p)
-            v = ca.vertcat(x[d.indices("states", d.periodic_states)], u)
-            H = ca.hessian(ca.dot(lam, xdot), v)[0]
-            fn = ca.Function("flow_hess", [t, x, u, p, lam], [ca.densify(H)], ["t", "x", "u", "p", "lam"], ["H"],
-                             {"cse": True})
-            self._remember_key(fn)
-            self.cache["hessian_function"] = fn
-        return self.cache["hessian_function"]
-
-    def _remember_key(self, fn: ca.Function) -> None:
-        from .codegen import function_key
-
-        self.cache.setdefault("keys", {})[fn.name()] = function_key(fn)
-
-    def _key(self, fn: ca.Function) -> str | None:
-        return self.cache.get("keys", {}).get(fn.name())
-
-    def jacobian_function(self) -> ca.Function:
-        """``flow_jac_xu(t, x, u, p) -> xdot, A, B``: the right-hand side and its Jacobians with respect to
-        the states and the controls (what optimal control needs at every collocation point)."""
-        if "jacobian_function" not in self.cache:
-            d = self.description
-            t, x, u, p = ca.SX.sym("t"), ca.SX.sym("x", self.nx), ca.SX.sym("u", len(d.controls)), \
-                ca.SX.sym("p", len(d.params))
-            xdot, _ = self.flow(t, x, u, p)
-            fn = ca.Function(
-                "flow_jac_xu", [t, x, u, p], [xdot, ca.densify(ca.jacobian(xdot, x)), ca.densify(ca.jacobian(xdot, u))],
-                ["t", "x", "u", "p"], ["xdot", "A", "B"], {"cse": True})
-            self._remember_key(fn)
-            self.cache["jacobian_function"] = fn
-        return self.cache["jacobian_function"]
-
-    def compiled_jacobian(self):
-        """:meth:`jacobian_function` compiled to C (cached on disk), or the original when no compiler works."""
-        from .codegen import CompiledFunction, compile_function
-
-        if "compiled_jacobian" not in self.cache and self.options.get("backend") == "sx":
-            self.cache["compiled_jacobian"] = CompiledFunction(self.jacobian_function(), False, False, 0.0, "backend 'sx'")
-        if "compiled_jacobian" not in self.cache:
-            fn = self.jacobian_function()
-            self.cache["compiled_jacobian"] = compile_function(fn, derivatives=False, flags=("-O1", "-fPIC", "-shared"),
-                                                               key=self._key(fn),
-                                                               background=self.options.get("background_compile"))
-        return self.cache["compiled_jacobian"]
-
-    def compiled_hessian(self):
-        """:meth:`hessian_function` compiled to C (cached on disk), or the original when no compiler works."""
-        from .codegen import CompiledFunction, compile_function
-
-        if "compiled_hessian" not in self.cache and self.options.get("backend") == "sx":
-            self.cache["compiled_hessian"] = CompiledFunction(self.hessian_function(), False, False, 0.0, "backend 'sx'")
-        if "compiled_hessian" not in self.cache:
-            fn = self.hessian_function()
-            self.cache["compiled_hessian"] = compile_function(fn, derivatives=False, flags=("-O1", "-fPIC", "-shared"),
-                                                              key=self._key(fn),
-                                                              background=self.options.get("background_compile"))
-        return self.cache["compiled_hessian"]
-
-    def compiled_flow(self, *, progress=None):
-        """The ``flow`` Function and its Jacobian compiled to C (cached on disk; see
-        :mod:`ornithopter_ocp.codegen`), or the original when no compiler works.
-
-        Parameters
-        ----------
-        progress : optional
-            Accepted for compatibility; not used.
-        """
-        from .codegen import CompiledFunction, compile_flow
-
-        if "compiled_flow" not in self.cache:
-            if self.options.get("backend") == "sx":
-                self.cache["compiled_flow"] = CompiledFunction(self.flow, False, False, 0.0,
-                                                               "backend 'sx': the CasADi virtual machine")
-            else:
-                self.cache["compiled_flow"] = compile_flow(self.flow, key=self._key(self.flow),
-                                                           background=self.options.get("background_compile"))
-        return self.cache["compiled_flow"]
 
 
 def build_model(config: Vehicle | str | None = None, *, strips: int | None = None,
