@@ -24,6 +24,7 @@ from .interrupts import interruptible
 from .planner_hessian import PlannerHessian
 from .planner_jacobian import constraints_with_jacobian
 from .planner_nlp import PlannerNlp, PlannerSettings
+from .planner_progress import IpoptProgress
 from .planner_result import PlanResult
 from .record import Check, SolveRecord
 from .linearize import beat_map, interval_maps
@@ -41,48 +42,6 @@ ORBIT_TOL = 1e-3
 
 class PlanError(SolverError):
     """No verified plan (IPOPT status, iterations, worst residuals of the failed solve, the result, advice)."""
-
-
-class _Progress(ca.Callback):
-    """IPOPT iteration callback: one line per block of iterations (iteration, objective, infeasibility)."""
-
-    def __init__(self, name: str, nx: int, ng: int, lbg, ubg, every: int, stream):
-        ca.Callback.__init__(self)
-        self.nx, self.ng, self.every, self.stream = nx, ng, every, stream
-        self.lbg, self.ubg = np.asarray(lbg), np.asarray(ubg)
-        self.iteration = 0
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i):
-        return "ret"
-
-    def get_sparsity_in(self, i):
-        n = ca.nlpsol_out(i)
-        if n in ("f",):
-            return ca.Sparsity.scalar()
-        if n in ("x", "lam_x"):
-            return ca.Sparsity.dense(self.nx)
-        if n in ("g", "lam_g"):
-            return ca.Sparsity.dense(self.ng)
-        return ca.Sparsity(0, 0)
-
-    def eval(self, arg):
-        if self.stream is not None and self.iteration % self.every == 0:
-            g = np.asarray(arg[2], float).ravel()
-            inf = float(np.max(np.maximum(np.maximum(self.lbg - g, g - self.ubg), 0.0))) if g.size else 0.0
-            print(f"  planner iteration {self.iteration:4d}: objective {float(arg[1]):.6g}, infeasibility {inf:.2e}",
-                  file=self.stream, flush=True)
-        self.iteration += 1
-        return [0]
 
 
 class Planner:
@@ -118,7 +77,7 @@ class Planner:
         comp = model.compiled_hessian()
         self.hessian = PlannerHessian(nlp, comp.function, g.numel())  # the exact Hessian of the Lagrangian
         hess = self.hessian
-        self.progress = _Progress("planner_progress", nlp.z.numel(), g.numel(), self.lbg, self.ubg,
+        self.progress = IpoptProgress("planner_progress", nlp.z.numel(), g.numel(), self.lbg, self.ubg,
                                   progress_every, progress)
         # MUMPS' automatic ordering: METIS (the trims' choice) gave 10x slower and unreliable steps here
         # from the LQ guess the barrier starts small and decreases monotonically (measured: 9-10 iterations
