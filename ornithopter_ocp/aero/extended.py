@@ -99,6 +99,92 @@ def cycle_mean_angle(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedul
     return ca.mtimes(ca.DM(basis), ca.vertcat(*means))
 
 
+def _section_motion(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, t, u, w, q, frequency, amplitude,
+                    twist_amplitude, twist_phase, incidence) -> dict:
+    """Each strip's flapping and twist angles, its chord and normal directions (body axes), and the position
+    and velocity of its quarter-, half- and three-quarter-chord points (velocities through the air)."""
+    c, s, sf = strips.chord, strips.s, strips.span_fraction
+    x_root = vehicle.wing.root_x
+    phi = schedule.angle(t, frequency, amplitude, 0)
+    beta = incidence + twist(t, frequency, twist_amplitude, twist_phase, sf, 0)
+    beta_dot = twist(t, frequency, twist_amplitude, twist_phase, sf, 1)
+    beta_ddot = twist(t, frequency, twist_amplitude, twist_phase, sf, 2)
+    cphi, sphi, cb, sb = ca.cos(phi), ca.sin(phi), ca.cos(beta), ca.sin(beta)
+    e_c = (cb, sphi * sb, -cphi * sb)  # forward along the chord
+    e_n = (-sb, cb * sphi, -cphi * cb)  # upward section normal
+
+    def point(xc):
+        """Position of the chord point xc (fraction behind the LE), and its velocity through the air."""
+        r = (x_root - xc * c * cb, s * cphi - xc * c * sphi * sb, s * sphi + xc * c * cphi * sb)
+        r_rel_dot = tuple(ca.jacobian(ri, t) for ri in r)  # exact: prescribed motion only
+        v = (u + q * r[2] + r_rel_dot[0], r_rel_dot[1], w - q * r[0] + r_rel_dot[2])
+        return r, r_rel_dot, v
+
+    r25, rd25, _ = point(0.25)
+    r50, rd50, v50 = point(0.5)
+    _, _, v75 = point(0.75)
+    return {"cphi": cphi, "sphi": sphi, "beta_dot": beta_dot, "beta_ddot": beta_ddot, "e_c": e_c, "e_n": e_n,
+            "r25": r25, "rd25": rd25, "r50": r50, "rd50": rd50, "v50": v50, "v75": v75}
+
+
+def _attached_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, m: dict, t, u, w, q, frequency,
+                    amplitude, twist_amplitude, twist_phase, incidence) -> dict:
+    """Attached-flow strip loads: circulatory and apparent-mass normal forces, chordwise force (suction,
+    camber drag, friction), section moments; and the angles and speeds they are built from."""
+    a = vehicle.aero
+    rho = vehicle.air.density
+    ar = vehicle.wing.aspect_ratio
+    c, ds = strips.chord, strips.ds
+    alpha0 = a.zero_lift_angle
+    e_c, e_n, v75, beta_ddot = m["e_c"], m["e_n"], m["v75"], m["beta_ddot"]
+    speed_ref = ca.sqrt(u**2 + w**2 + _SPEED_EPS**2)
+    alpha_ref = ca.atan2(w, u) + incidence
+    vc, vn = _dot(v75, e_c), _dot(v75, e_n)
+    alpha_r = ca.atan2(-vn, vc)
+    v_rel = ca.sqrt(vc**2 + vn**2 + _SPEED_EPS**2)
+    alpha_dot = ca.jacobian(alpha_r, t)  # partial rate at a frozen flight state
+    pitch_rate = m["beta_dot"] + q * m["cphi"]  # section angular velocity about its spanwise axis
+
+    k = 2.0 * np.pi * frequency * c / (2.0 * speed_ref)
+    f_prime, g_over_k = jones_lag(k, ar)
+    steady = cycle_mean_angle(vehicle, strips, schedule, u, w, q, frequency, amplitude, twist_amplitude,
+                              twist_phase, incidence) - alpha_ref
+    alpha_eff = ar / (2.0 + ar) * (alpha_ref + alpha0 + steady + f_prime * (alpha_r - alpha_ref - steady)
+                                   + c / (2.0 * speed_ref) * g_over_k * alpha_dot)
+    qc = 0.5 * rho * speed_ref * v_rel * c * ds
+
+    dN_c = qc * 2.0 * np.pi * alpha_eff
+    dN_a = rho * np.pi * c**2 / 4.0 * (speed_ref * alpha_dot - 0.25 * c * beta_ddot) * ds
+    dT_s = a.leading_edge_suction_efficiency * 2.0 * np.pi * (alpha_eff - alpha0 - c * pitch_rate / (4.0 * speed_ref)) ** 2 * qc
+    dD_cam = -2.0 * np.pi * alpha0 * (alpha_eff - alpha0) * qc
+    re = speed_ref * c / vehicle.air.kinematic_viscosity
+    dD_f = friction_coefficient(re) * 0.5 * rho * vc**2 * c * ds
+    dFx_att = dT_s - dD_cam - dD_f
+    dM_ac = a.moment_coefficient_ac * qc * c
+    dM_a = -(rho * np.pi * c**3 / 16.0 * pitch_rate * speed_ref + rho * np.pi * c**4 / 128.0 * beta_ddot) * ds
+    return {"speed_ref": speed_ref, "alpha_r": alpha_r, "v_rel": v_rel, "alpha_dot": alpha_dot,
+            "pitch_rate": pitch_rate, "alpha_eff": alpha_eff, "dN_c": dN_c, "dN_a": dN_a, "dFx_att": dFx_att,
+            "dM_ac": dM_ac, "dM_a": dM_a}
+
+
+def _separation(vehicle: Vehicle, strips: Strips, m: dict, att: dict, cn_of) -> tuple:
+    """``(sep, dN_sep)``: the separated-flow blend weight (0 attached .. 1 separated; stall angle raised by the
+    dynamic-stall delay) and the separated normal force (post-stall table at mid-chord + half apparent mass)."""
+    a = vehicle.aero
+    rho = vehicle.air.density
+    c, ds = strips.chord, strips.ds
+    e_c, e_n, v50 = m["e_c"], m["e_n"], m["v50"]
+    vc50, vn50 = _dot(v50, e_c), _dot(v50, e_n)
+    alpha_sep = ca.atan2(-vn50, vc50)
+    dN_sep = cn_of(alpha_sep) * 0.5 * rho * (vc50**2 + vn50**2) * c * ds + 0.5 * att["dN_a"]
+
+    alpha_check = att["alpha_eff"] - a.zero_lift_angle - 0.75 * c * att["pitch_rate"] / att["speed_ref"]
+    delay = a.dynamic_stall_coefficient * ca.sqrt(c * ca.sqrt(att["alpha_dot"]**2 + _ANGLE_EPS**2)
+                                                 / (2.0 * att["v_rel"]))
+    margin = smooth_abs(alpha_check, _ANGLE_EPS) - (a.stall_angle + delay)
+    return 0.5 * (1.0 + ca.tanh(margin / a.stall_blend_width)), dN_sep
+
+
 def extended_wing_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, t, u, w, q,
                         frequency, amplitude, twist_amplitude, twist_phase, incidence, *,
                         lumping: str = "strips", cn_table: ca.Function | None = None) -> dict:
@@ -132,72 +218,21 @@ def extended_wing_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSche
     """
     if lumping not in ("strips", "midspan"):
         raise ValueError(f"lumping = {lumping!r}; expected 'strips' or 'midspan'")
-    a = vehicle.aero
-    rho = vehicle.air.density
-    ar = vehicle.wing.aspect_ratio
-    c, ds, s, sf = strips.chord, strips.ds, strips.s, strips.span_fraction
-    x_root = vehicle.wing.root_x
-    alpha0 = a.zero_lift_angle
-    cn_of = cn_table if cn_table is not None else normal_force_interpolant(a.normal_force_coefficient_90)
+    cn_of = cn_table if cn_table is not None else normal_force_interpolant(vehicle.aero.normal_force_coefficient_90)
+    m = _section_motion(vehicle, strips, schedule, t, u, w, q, frequency, amplitude, twist_amplitude, twist_phase,
+                        incidence)
+    att = _attached_loads(vehicle, strips, schedule, m, t, u, w, q, frequency, amplitude, twist_amplitude,
+                          twist_phase, incidence)
+    sep, dN_sep = _separation(vehicle, strips, m, att, cn_of)
+    c = strips.chord
+    cphi, sphi, e_c, e_n = m["cphi"], m["sphi"], m["e_c"], m["e_n"]
+    r25, rd25, r50, rd50, beta_dot = m["r25"], m["rd25"], m["r50"], m["rd50"], m["beta_dot"]
+    speed_ref, x_root = att["speed_ref"], vehicle.wing.root_x
 
-    phi = schedule.angle(t, frequency, amplitude, 0)
-    beta = incidence + twist(t, frequency, twist_amplitude, twist_phase, sf, 0)
-    beta_dot = twist(t, frequency, twist_amplitude, twist_phase, sf, 1)
-    beta_ddot = twist(t, frequency, twist_amplitude, twist_phase, sf, 2)
-    cphi, sphi, cb, sb = ca.cos(phi), ca.sin(phi), ca.cos(beta), ca.sin(beta)
-    e_c = (cb, sphi * sb, -cphi * sb)  # forward along the chord
-    e_n = (-sb, cb * sphi, -cphi * cb)  # upward section normal
-
-    def point(xc):
-        """Position of the chord point xc (fraction behind the LE), and its velocity through the air."""
-        r = (x_root - xc * c * cb, s * cphi - xc * c * sphi * sb, s * sphi + xc * c * cphi * sb)
-        r_rel_dot = tuple(ca.jacobian(ri, t) for ri in r)  # exact: prescribed motion only
-        v = (u + q * r[2] + r_rel_dot[0], r_rel_dot[1], w - q * r[0] + r_rel_dot[2])
-        return r, r_rel_dot, v
-
-    r25, rd25, _ = point(0.25)
-    r50, rd50, v50 = point(0.5)
-    _, _, v75 = point(0.75)
-
-    speed_ref = ca.sqrt(u**2 + w**2 + _SPEED_EPS**2)
-    alpha_ref = ca.atan2(w, u) + incidence
-    vc, vn = _dot(v75, e_c), _dot(v75, e_n)
-    alpha_r = ca.atan2(-vn, vc)
-    v_rel = ca.sqrt(vc**2 + vn**2 + _SPEED_EPS**2)
-    alpha_dot = ca.jacobian(alpha_r, t)  # partial rate at a frozen flight state
-    pitch_rate = beta_dot + q * cphi  # section angular velocity about its spanwise axis
-
-    k = 2.0 * np.pi * frequency * c / (2.0 * speed_ref)
-    f_prime, g_over_k = jones_lag(k, ar)
-    steady = cycle_mean_angle(vehicle, strips, schedule, u, w, q, frequency, amplitude, twist_amplitude,
-                              twist_phase, incidence) - alpha_ref
-    alpha_eff = ar / (2.0 + ar) * (alpha_ref + alpha0 + steady + f_prime * (alpha_r - alpha_ref - steady)
-                                   + c / (2.0 * speed_ref) * g_over_k * alpha_dot)
-    qc = 0.5 * rho * speed_ref * v_rel * c * ds
-
-    dN_c = qc * 2.0 * np.pi * alpha_eff
-    dN_a = rho * np.pi * c**2 / 4.0 * (speed_ref * alpha_dot - 0.25 * c * beta_ddot) * ds
-    dT_s = a.leading_edge_suction_efficiency * 2.0 * np.pi * (alpha_eff - alpha0 - c * pitch_rate / (4.0 * speed_ref)) ** 2 * qc
-    dD_cam = -2.0 * np.pi * alpha0 * (alpha_eff - alpha0) * qc
-    re = speed_ref * c / vehicle.air.kinematic_viscosity
-    dD_f = friction_coefficient(re) * 0.5 * rho * vc**2 * c * ds
-    dFx_att = dT_s - dD_cam - dD_f
-    dM_ac = a.moment_coefficient_ac * qc * c
-    dM_a = -(rho * np.pi * c**3 / 16.0 * pitch_rate * speed_ref + rho * np.pi * c**4 / 128.0 * beta_ddot) * ds
-
-    vc50, vn50 = _dot(v50, e_c), _dot(v50, e_n)
-    alpha_sep = ca.atan2(-vn50, vc50)
-    dN_sep = cn_of(alpha_sep) * 0.5 * rho * (vc50**2 + vn50**2) * c * ds + 0.5 * dN_a
-
-    alpha_check = alpha_eff - alpha0 - 0.75 * c * pitch_rate / speed_ref
-    delay = a.dynamic_stall_coefficient * ca.sqrt(c * ca.sqrt(alpha_dot**2 + _ANGLE_EPS**2) / (2.0 * v_rel))
-    margin = smooth_abs(alpha_check, _ANGLE_EPS) - (a.stall_angle + delay)
-    sep = 0.5 * (1.0 + ca.tanh(margin / a.stall_blend_width))
-
-    n25 = (1.0 - sep) * dN_c
-    n50 = (1.0 - sep) * dN_a + sep * dN_sep
-    fx = (1.0 - sep) * dFx_att
-    m_sec = (1.0 - sep) * (dM_ac + dM_a)
+    n25 = (1.0 - sep) * att["dN_c"]
+    n50 = (1.0 - sep) * att["dN_a"] + sep * dN_sep
+    fx = (1.0 - sep) * att["dFx_att"]
+    m_sec = (1.0 - sep) * (att["dM_ac"] + att["dM_a"])
     f25 = tuple(n25 * e_n[i] + fx * e_c[i] for i in range(3))
     f50 = tuple(n50 * e_n[i] for i in range(3))
 
@@ -236,7 +271,7 @@ def extended_wing_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSche
         "strip_moment": moment_strip,
         "strip_power": power_strip,
         "separated": sep,
-        "alpha": alpha_r,
+        "alpha": att["alpha_r"],
     }
 
 
