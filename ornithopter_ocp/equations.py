@@ -33,6 +33,55 @@ def _rot(theta):
 
 
 
+def _lagrangian(sv, schedule: FlappingSchedule, t, f, amp, delta, xcg, g) -> tuple:
+    """The Lagrangian terms in the hinge's generalised coordinates ``qg = (x_E, z_E, theta)`` and rates ``qd``:
+    ``(qg, qd, M, rest, dL/dqd, phi)`` with ``M qdd = rest + Q`` the equations of motion."""
+    qg = ca.SX.sym("qg", 3)  # x_E, z_E, theta
+    qd = ca.SX.sym("qd", 3)
+    R = _rot(qg[2])
+    v_body = ca.mtimes(R.T, qd[0:2])  # (u, w)
+    phi = schedule.angle(t, f, amp, 0)
+    phid = schedule.angle(t, f, amp, 1)
+    kinetic = 0.0
+    potential = 0.0
+    for part in parts(sv, phi, delta, xcg):
+        rx, ry, rz = part.position
+        rel = [ca.jacobian(c_, t) * 1.0 if isinstance(c_, ca.SX) else 0.0 for c_ in (rx, ry, rz)]
+        vx = v_body[0] + qd[2] * rz + rel[0]
+        vy = rel[1]
+        vz = v_body[1] - qd[2] * rx + rel[2]
+        kinetic += 0.5 * part.mass * (vx**2 + vy**2 + vz**2)
+        kinetic += 0.5 * part.pitch_inertia * qd[2] ** 2 + 0.5 * part.roll_inertia * phid**2
+        z_inertial = qg[1] - rx * ca.sin(qg[2]) + rz * ca.cos(qg[2])
+        potential += -part.mass * g * z_inertial
+    lag = kinetic - potential
+    dl_dqd = ca.gradient(lag, qd)
+    mass_matrix = ca.jacobian(dl_dqd, qd)
+    rest = ca.gradient(lag, qg) - ca.mtimes(ca.jacobian(dl_dqd, qg), qd) - ca.jacobian(dl_dqd, t)
+    return qg, qd, mass_matrix, rest, dl_dqd, phi
+
+
+def _aero_forces(vehicle, sv, strips, schedule: FlappingSchedule, t, ub, wb, q, delta, p0, aerodynamics: bool,
+                 lumping: str) -> tuple:
+    """``(force_x, force_z, moment, aero outputs)``: the wings', tail's and body's loads in body axes (zero
+    without aerodynamics, the tail angle still reported)."""
+    f, amp, tw, psi, inc, xcg = (p0[PARAM_NAMES.index(n)] for n in PARAM_NAMES)
+    if aerodynamics:
+        cn = normal_force_interpolant(vehicle.aero.normal_force_coefficient_90)
+        wing = extended_wing_loads(sv, strips_of(vehicle, strips), schedule, t, ub, wb, q, f, amp, tw, psi, inc,
+                                   lumping=lumping, cn_table=cn)
+        tail = tail_loads(sv, ub, wb, q, delta, cn_table=cn)
+        body = body_loads(sv, ub, wb, q, xcg)
+        fxb = wing["force_x"] + tail["force_x"] + body["force_x"]
+        fzb = wing["force_z"] + tail["force_z"] + body["force_z"]
+        moment = wing["moment"] + tail["moment"] + body["moment"]
+        aero_out = [fxb, fzb, moment, wing["lift"], wing["thrust"], wing["power"], tail["alpha"]]
+    else:
+        fxb = fzb = moment = ca.SX(0.0)
+        aero_out = [ca.SX(0.0)] * 6 + [tail_loads(sv, ub, wb, q, delta)["alpha"]]
+    return fxb, fzb, moment, aero_out
+
+
 def flight_functions(vehicle, *, symbolic=None, extra=None, strips: int | None = None,
                      schedule: FlappingSchedule = SINUSOID, aerodynamics: bool = True, gravity: bool = True,
                      lumping: str = "strips", wind: bool = False) -> dict:
@@ -73,45 +122,9 @@ def flight_functions(vehicle, *, symbolic=None, extra=None, strips: int | None =
         ub, wb = ub_in, wb_in
     g = sv.air.gravity if gravity else 0.0
 
-    # --- Lagrangian in the generalised coordinates of the hinge ---------------------------------
-    qg = ca.SX.sym("qg", 3)  # x_E, z_E, theta
-    qd = ca.SX.sym("qd", 3)
-    R = _rot(qg[2])
-    v_body = ca.mtimes(R.T, qd[0:2])  # (u, w)
-    phi = schedule.angle(t, f, amp, 0)
-    phid = schedule.angle(t, f, amp, 1)
-    kinetic = 0.0
-    potential = 0.0
-    for part in parts(sv, phi, delta, xcg):
-        rx, ry, rz = part.position
-        rel = [ca.jacobian(c_, t) * 1.0 if isinstance(c_, ca.SX) else 0.0 for c_ in (rx, ry, rz)]
-        vx = v_body[0] + qd[2] * rz + rel[0]
-        vy = rel[1]
-        vz = v_body[1] - qd[2] * rx + rel[2]
-        kinetic += 0.5 * part.mass * (vx**2 + vy**2 + vz**2)
-        kinetic += 0.5 * part.pitch_inertia * qd[2] ** 2 + 0.5 * part.roll_inertia * phid**2
-        z_inertial = qg[1] - rx * ca.sin(qg[2]) + rz * ca.cos(qg[2])
-        potential += -part.mass * g * z_inertial
-    lag = kinetic - potential
-    dl_dqd = ca.gradient(lag, qd)
-    mass_matrix = ca.jacobian(dl_dqd, qd)
-    rest = ca.gradient(lag, qg) - ca.mtimes(ca.jacobian(dl_dqd, qg), qd) - ca.jacobian(dl_dqd, t)
-    generalized_momentum = dl_dqd
-
-    # --- aerodynamic generalised forces ----------------------------------------------------------
-    if aerodynamics:
-        cn = normal_force_interpolant(vehicle.aero.normal_force_coefficient_90)
-        wing = extended_wing_loads(sv, strips_of(vehicle, strips), schedule, t, ub, wb, q, f, amp, tw, psi, inc,
-                                   lumping=lumping, cn_table=cn)
-        tail = tail_loads(sv, ub, wb, q, delta, cn_table=cn)
-        body = body_loads(sv, ub, wb, q, xcg)
-        fxb = wing["force_x"] + tail["force_x"] + body["force_x"]
-        fzb = wing["force_z"] + tail["force_z"] + body["force_z"]
-        moment = wing["moment"] + tail["moment"] + body["moment"]
-        aero_out = [fxb, fzb, moment, wing["lift"], wing["thrust"], wing["power"], tail["alpha"]]
-    else:
-        fxb = fzb = moment = ca.SX(0.0)
-        aero_out = [ca.SX(0.0)] * 6 + [tail_loads(sv, ub, wb, q, delta)["alpha"]]
+    qg, qd, mass_matrix, rest, generalized_momentum, phi = _lagrangian(sv, schedule, t, f, amp, delta, xcg, g)
+    fxb, fzb, moment, aero_out = _aero_forces(vehicle, sv, strips, schedule, t, ub, wb, q, delta, p0, aerodynamics,
+                                              lumping)
 
     # --- substitute the state: qd = R(theta) (u, w), theta_dot = q ----------------------------------
     R_x = _rot(theta)
