@@ -174,12 +174,22 @@ class PlannerNlp:
     def __init__(self, model, trim, beats: int, settings: PlannerSettings, breaks=None):
         t0 = time.perf_counter()
         self.model, self.trim, self.beats, self.settings = model, trim, int(beats), settings
+        self.T, self.dtrim = trim.period_s, trim.tail_pitch
+        self._grid(breaks)
+        self._constraints()
+        self._objective()
+        self.build_time_s = time.perf_counter() - t0
+
+    def _grid(self, breaks) -> None:
+        """The planned states, the mesh (breaks adapted to the wing stroke), node times and the trim orbit
+        along them (its cyclic states drifting beat by beat)."""
+        model, trim, settings = self.model, self.trim, self.settings
         d = model.description
         # the planned states: the periodic ones and the altitude's; the other cyclic states (x_E) enter nothing
         self.states = np.array(sorted(d.indices("states", (*d.periodic_states, model.altitude_state))))
-        self.nx = nx = self.states.size
+        self.nx = self.states.size
         self.nx_full = model.nx
-        T = trim.period_s
+        T = self.T
         ipb = settings.intervals_per_beat
         n_int = self.beats * ipb
         deg = settings.degree
@@ -193,7 +203,7 @@ class PlannerNlp:
         per_beat = np.concatenate([self.breaks[k] + widths[k] * tau for k in range(ipb)])
         self.t = np.concatenate([(b + per_beat) for b in range(self.beats)] + [[self.beats]]) * T
         self.h_col = np.repeat(np.tile(widths, self.beats) * T, deg)  # interval length at each collocation point
-        col = self.mesh.collocation_index()
+        self.col = self.mesh.collocation_index()
         phase = np.mod(self.t / T, 1.0)
         phase[np.isclose(phase, 1.0)] = 0.0
         X_ref = interpolate_nodes(trim.mesh, trim.X, phase)
@@ -203,13 +213,21 @@ class PlannerNlp:
         for i in d.indices("states", d.cyclic):
             X_ref[i] += beat * drift[i]
         self.X_ref = X_ref
+
+    def _constraints(self) -> None:
+        """Unknowns (state deviations at the nodes, tail-pitch knots per beat, overshoot slacks) and the
+        constraint groups with their bounds."""
+        model, trim, settings = self.model, self.trim, self.settings
+        d = model.description
+        nx, T, X_ref, col = self.nx, self.T, self.X_ref, self.col
+        deg, n_int = settings.degree, self.mesh.intervals
         iz_full = d.index("states", model.altitude_state)
         iz = int(np.nonzero(self.states == iz_full)[0][0])
         comp = model.compiled_flow()
         flow = comp.function if comp.compiled else model.flow
         self.compile_message = comp.message
         p = trim.p
-        dtrim = trim.tail_pitch
+        dtrim = self.dtrim
         tc = self.t[col]
         f_ref = np.asarray(flow.map(col.size)(tc[None, :], X_ref[:, col], dtrim, p)[0], float)
         # unknowns
@@ -258,9 +276,14 @@ class PlannerNlp:
         lim = settings.rate_limit * T
         self.lbg[self.groups["rate"]], self.ubg[self.groups["rate"]] = -lim, lim
         self.Y, self.knots_sym, self.slack_sym = Y, knots, slack
-        self.col, self.beat_of, self.frac = col, beat_of, frac
-        # objective (order 1) and its constant Hessian
-        sg = settings
+        self.beat_of, self.frac = beat_of, frac
+        self.iz, self.per, self.iz_full = iz, per, iz_full
+        self.per_full = d.indices("states", d.periodic_states)
+
+    def _objective(self) -> None:
+        """The objective (tail effort, rate, overshoot; order 1) and its scale parameter."""
+        sg, T, dtrim = self.settings, self.T, self.dtrim
+        knots, slack = self.knots_sym, self.slack_sym
         dk = knots - dtrim
         effort = sum(dk[k] ** 2 + dk[k] * dk[k + 1] + dk[k + 1] ** 2 for k in range(self.beats)) / (3 * self.beats)
         rate = ca.sumsqr((knots[1:] - knots[:-1]) / T) / self.beats
@@ -273,9 +296,6 @@ class PlannerNlp:
         self.f_scaled = self.objective_scale * self.f
         self.par = ca.vertcat(self.target, self.sign, self.objective_scale)
         self.f_fun = ca.Function("planner_objective", [self.z], [self.f])
-        self.build_time_s = time.perf_counter() - t0
-        self.T, self.dtrim, self.iz, self.per, self.iz_full = T, dtrim, iz, per, iz_full
-        self.per_full = d.indices("states", d.periodic_states)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Bounds: envelope states at the nodes, the tail range, the rate is a constraint of the knots."""
