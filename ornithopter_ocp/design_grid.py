@@ -69,6 +69,12 @@ class Axis:
 def parse_vary(text: str) -> Axis:
     """An :class:`Axis` from ``KEY=START:STOP:N``.
 
+    Parameters
+    ----------
+    text : str
+        ``KEY=START:STOP:N``: a vehicle-file key, the first and last values in the key's own unit (a
+        ``*_deg`` key in degrees) and the number of values (>= 1).
+
     Raises
     ------
     ConfigError

@@ -32,7 +32,7 @@ from .trim_result import MEAN_KEYS, TrimResult
 from .trim_start import START_SPEED_FACTORS, cold_guess, cold_starts  # noqa: F401  (public here too)
 
 __all__ = ["TARGETS", "FREE_CHOICES", "TRIM_MESH", "COARSE_MESH", "TrimError", "TrimWarning", "TrimResult",
-           "TrimProblem", "trim", "cold_starts"]
+           "TrimProblem", "trim", "cold_starts", "cold_guess"]
 
 #: the default trim mesh (periodicity residual ~1e-9 for the reference vehicle; refined automatically)
 TRIM_MESH = Mesh(48, 6)

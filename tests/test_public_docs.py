@@ -87,14 +87,20 @@ def public_objects() -> dict[str, object]:
             modules.add(obj.__module__)
     for mod_name in sorted(modules):
         mod = importlib.import_module(mod_name)
+        exported = set(getattr(mod, "__all__", ()))
         for name, obj in vars(mod).items():
-            if not name.startswith("_") and inspect.isfunction(obj) and obj.__module__ == mod_name:
-                top[f"{mod_name}.{obj.__qualname__}"] = obj
+            # defined here, or defined in a helper module and exported from here
+            if not name.startswith("_") and inspect.isfunction(obj) and _ours(obj) and \
+                    (obj.__module__ == mod_name or name in exported):
+                top[f"{obj.__module__}.{obj.__qualname__}"] = obj
     out = dict(top)
     for qual, cls in top.items():
         if not inspect.isclass(cls):
             continue
-        for name, member in vars(cls).items():
+        members = {}
+        for base in reversed([b for b in cls.__mro__ if _ours(b)]):  # inherited from our own mixins too
+            members.update(vars(base))
+        for name, member in members.items():
             if name.startswith("_"):
                 continue
             if isinstance(member, (staticmethod, classmethod)):
