@@ -9,6 +9,8 @@ column-major order within a point).
 
 from __future__ import annotations
 
+import threading
+
 import casadi as ca
 import numpy as np
 
@@ -50,20 +52,34 @@ class BufferedMap:
             self._buffer.set_res(i, memoryview(r))
             self._res[name] = r
         self._fn = fn
+        self._lock = threading.Lock()
 
     def __call__(self, *args) -> dict:
-        """Evaluate at the points; returns name -> (n, nnz) arrays, overwritten by the next call.
+        """Evaluate at the points; returns name -> (n, nnz) arrays (copies: the buffers are reused, and one
+        evaluation runs at a time, so several threads may share a BufferedMap).
 
         Parameters
         ----------
         *args : array_like
-            One per input: (n, nnz) rows per point, or (nnz,) shared by every point.
+            One per input: (n, nnz) rows per point (or (n,) for a scalar input), or (nnz,) shared by every
+            point.
         """
         if len(args) != len(self._args):
             raise ValueError(f"{len(args)} inputs for {self._fn.name()!r}; expected {len(self._args)}")
-        for a, v in zip(self._args, args):
-            a[...] = np.asarray(v, float).reshape(-1, a.shape[1]) if np.size(v) != a.shape[1] else np.ravel(v)
-        self._eval()
-        if self._buffer.ret() != 0:
-            raise RuntimeError(f"evaluation of {self.function.name()!r} failed (return code {self._buffer.ret()})")
-        return self._res
+        values = []
+        for i, (a, v) in enumerate(zip(self._args, args)):
+            v = np.asarray(v, float)
+            if v.size == a.shape[1]:
+                values.append(v.reshape(1, -1))  # shared by every point
+            elif v.shape == a.shape or (a.shape[1] == 1 and v.shape == (self.n,)):
+                values.append(v.reshape(a.shape))
+            else:
+                raise ValueError(f"input {self._fn.name_in(i)!r} of {self._fn.name()!r} has shape {v.shape}; "
+                                 f"expected ({self.n}, {a.shape[1]}) (one row per point) or ({a.shape[1]},)")
+        with self._lock:
+            for a, v in zip(self._args, values):
+                a[...] = v
+            self._eval()
+            if self._buffer.ret() != 0:
+                raise RuntimeError(f"evaluation of {self.function.name()!r} failed (return code {self._buffer.ret()})")
+            return {name: r.copy() for name, r in self._res.items()}
