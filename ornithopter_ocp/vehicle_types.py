@@ -1,0 +1,183 @@
+"""The vehicle's frozen dataclasses, SI units (metres, kilograms, seconds, radians); read from TOML files by
+:mod:`ornithopter_ocp.vehicle`."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+__all__ = ["Wing", "Tail", "Body", "Air", "AeroSettings", "Flapping", "Limits", "Vehicle"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Wing:
+    """One of two identical rectangular wings (SI units)."""
+
+    span: float  #: tip-to-tip span b [m]
+    aspect_ratio: float  #: AR = b^2 / S [-]
+    root_x: float  #: body x of the leading edge at the root [m]
+    mass: float  #: mass of one wing [kg]
+    mass_centre_span_fraction: float  #: mass centre at this fraction of the semi-span [-]
+    mass_centre_chord_fraction: float  #: mass centre at this fraction of the chord behind the LE [-]
+    incidence: float  #: built-in incidence theta_w [rad]
+
+    @property
+    def chord(self) -> float:
+        """Chord c = b / AR [m]."""
+        return self.span / self.aspect_ratio
+
+    @property
+    def semispan(self) -> float:
+        """Semi-span s_tip = b / 2 [m]."""
+        return 0.5 * self.span
+
+    @property
+    def area(self) -> float:
+        """Planform area of both wings S = b c [m^2]."""
+        return self.span * self.chord
+
+
+@dataclass(frozen=True, kw_only=True)
+class Tail:
+    """All-moving horizontal tail, a flat plate pitched about its quarter chord (SI units)."""
+
+    span: float  #: [m]
+    chord: float  #: [m]
+    hinge_x: float  #: body x of the hinge (quarter chord) [m]
+    hinge_z: float  #: body z of the hinge [m]
+    mass: float  #: [kg], lumped at the hinge
+    downwash_gradient: float  #: d(epsilon)/d(alpha) [-]
+
+    @property
+    def area(self) -> float:
+        """Planform area [m^2]."""
+        return self.span * self.chord
+
+    @property
+    def aspect_ratio(self) -> float:
+        """Aspect ratio [-]."""
+        return self.span / self.chord
+
+
+@dataclass(frozen=True, kw_only=True)
+class Body:
+    """Fuselage, motor and battery as one rigid mass with a drag area (SI units)."""
+
+    length: float  #: [m]
+    mass: float  #: [kg]
+    radius_of_gyration: float  #: about its own mass centre [m]
+    mass_centre_x: float  #: body x of the mass centre [m] (calibration parameter)
+    mass_centre_z: float  #: body z of the mass centre [m] (positive below the hinge)
+    drag_area: float  #: reference area of the drag coefficient [m^2]
+    drag_coefficient: float  #: [-]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Air:
+    """Atmosphere (constant density)."""
+
+    density: float  #: [kg/m^3]
+    kinematic_viscosity: float  #: [m^2/s]
+    gravity: float  #: [m/s^2]
+
+
+@dataclass(frozen=True, kw_only=True)
+class AeroSettings:
+    """Strip-theory settings and section coefficients (SI, radians)."""
+
+    strips: int  #: spanwise strips per wing
+    zero_lift_angle: float  #: alpha0 [rad]
+    leading_edge_suction_efficiency: float  #: eta_s [-]
+    stall_angle: float  #: alpha_stall [rad]
+    cross_flow_drag_coefficient: float  #: Cd_cf (delaurier1993 separated flow) [-]
+    normal_force_coefficient_90: float  #: C_N at 90 deg (extended model) [-]
+    moment_coefficient_ac: float  #: C_mac [-]
+    stall_blend_width: float  #: width of the smooth stall blend [rad]
+    dynamic_stall_coefficient: float  #: xi of the dynamic-stall delay [-]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Flapping:
+    """Default flapping and twist schedule (paper eqs. 1-3), SI and radians."""
+
+    frequency: float  #: f [Hz]
+    amplitude: float  #: theta1_max [rad]
+    twist_amplitude: float  #: beta0_max [rad]
+    twist_phase: float  #: psi [rad]
+    axis_angle: float  #: theta_a [rad] (used by the frozen-stream wing evaluations)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Bounds of the model quantities a solver may vary (SI, radians): name -> (low, high)."""
+
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+
+    def of(self, name: str) -> tuple[float, float]:
+        """Bounds of ``name`` (unbounded when the vehicle gives none)."""
+        return tuple(self.bounds.get(name, (-math.inf, math.inf)))
+
+    def to_json(self) -> dict:
+        """name -> [low, high]."""
+        return {k: list(v) for k, v in self.bounds.items()}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Vehicle:
+    """The whole vehicle: geometry, masses, air, aerodynamic settings, default kinematics and limits.
+
+    Attributes
+    ----------
+    wing : Wing
+        Wing geometry and mass.
+    tail : Tail
+        Tail geometry and mass.
+    body : Body
+        Body mass and inertia.
+    air : Air
+        The atmosphere (density, kinematic viscosity, gravity).
+    aero : AeroSettings
+        Aerodynamic settings.
+    flapping : Flapping
+        Default kinematics.
+    limits : Limits
+        Bounds of the tail pitch and the parameters.
+    source : str
+        Where the vehicle was read from.
+    """
+
+    wing: Wing
+    tail: Tail
+    body: Body
+    air: Air
+    aero: AeroSettings
+    flapping: Flapping
+    limits: Limits = field(default_factory=Limits)
+    source: str = field(default="<memory>", compare=False)
+
+    @property
+    def mass(self) -> float:
+        """Total mass [kg]."""
+        return self.body.mass + 2.0 * self.wing.mass + self.tail.mass
+
+    @property
+    def weight(self) -> float:
+        """Weight m g [N]."""
+        return self.mass * self.air.gravity
+
+    def replace(self, **sections: Any) -> "Vehicle":
+        """Return a copy with whole sections or section fields replaced.
+
+        ``vehicle.replace(body={"mass_centre_x": -0.02})`` replaces one field of a section;
+        ``vehicle.replace(body=new_body)`` replaces the section.
+        """
+        changes = {}
+        for name, value in sections.items():
+            current = getattr(self, name)
+            if isinstance(value, dict):
+                changes[name] = dataclasses.replace(current, **value)
+            else:
+                changes[name] = value
+        return dataclasses.replace(self, **changes)
