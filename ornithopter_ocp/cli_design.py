@@ -109,7 +109,7 @@ def _opt_summary(res, path: Path) -> str:
     v = res.verification
     lines = [f"optimize-design -> {path}: {'VERIFIED' if res.success else 'NOT verified'} ({res.reason})",
              f"  power at {res.speed_mps:g} m/s: {res.power_before_W:.5f} W (reference) -> {res.power_after_W:.5f} W "
-             f"({100 * res.power_reduction:.2f} % lower)",
+             f"({abs(100 * res.power_reduction):.2f} % {'lower' if res.power_reduction >= 0 else 'higher'})",
              f"  max |mu|: {max(m['abs'] for m in res.multipliers_before):.5f} -> "
              f"{v.get('max_abs_multiplier', float('nan')):.5f} (bound {res.max_multiplier:g})"]
     for k, val in res.optimum_values.items():

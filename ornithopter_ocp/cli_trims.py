@@ -127,7 +127,10 @@ def _cmd_levelup(args) -> int:
     target = lv.target_altitude_m if args.target_altitude is None else args.target_altitude
     duration = lv.duration_s if args.duration is None else args.duration
     beats = round(duration / trim.period_s)
-    if beats >= 1 and abs(beats * trim.period_s - duration) > 1e-9 * max(1.0, duration):  # plans span whole wingbeats
+    if beats < 1:  # before the replay flies it
+        raise ValueError(f"--duration {duration:g} s is less than one wingbeat ({trim.period_s:g} s); plans span "
+                         "whole wingbeats")
+    if abs(beats * trim.period_s - duration) > 1e-9 * max(1.0, duration):  # plans span whole wingbeats
         print(f"levelup: duration {duration:g} s -> {beats} wingbeats ({beats * trim.period_s:g} s) for the replay "
               "and the plan", file=sys.stderr)
         duration = beats * trim.period_s
@@ -153,9 +156,14 @@ def _cmd_levelup(args) -> int:
         print(f"ornithopter-ocp levelup: error: {failure}", file=sys.stderr)
         return 2
     v = op.verification
+    chosen = ""
+    if args.free_duration:  # which of the candidate durations won
+        cands = ", ".join(f"{c['duration_s']:g} s{'' if c['success'] else ' failed'}"
+                          for c in op.info.get("free_time_candidates", []))
+        chosen = f" in {op.info.get('chosen_duration_s', float(op.t_s[-1])):g} s (of {cands})"
     _emit(args, f"level-up -> {args.out}: replay ends at {rp.altitude[-1]:.2f} m (objective {rp.cost:.4g}); optimal "
-                f"re-flown to {v['final_altitude_m']:.3f} m (objective {op.cost:.4g}, {op.record.iterations} IPOPT "
-                f"iterations, {op.record.solve_time_s:.1f} s)", data)
+                f"re-flown to {v['final_altitude_m']:.3f} m{chosen} (objective {op.cost:.4g}, {op.record.iterations} "
+                f"IPOPT iterations, {op.record.solve_time_s:.1f} s)", data)
     return 0
 
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+import warnings
 
 import casadi as ca
 import numpy as np
@@ -376,6 +377,9 @@ def plan_altitude_change(model, trim, *, target_altitude: float, duration: float
         b = int(round(dur / T))
         if b < 1:
             raise ValueError(f"duration = {dur!r} s is less than one wingbeat ({T:g} s)")
+        if abs(b * T - dur) > 1e-9 * max(1.0, dur):
+            warnings.warn(f"duration {dur:g} s -> {b} wingbeats ({b * T:g} s): plans span whole wingbeats",
+                          UserWarning, stacklevel=2)
         beats_list.append(b)
     best, cands, last_err = None, [], None
     for b in sorted(set(beats_list)):
@@ -390,6 +394,10 @@ def plan_altitude_change(model, trim, *, target_altitude: float, duration: float
         if best is None or r.cost < best.cost:
             best = r
     if best is None:
+        if free_durations is not None and len(cands) > 1:  # every candidate failed: say so for each
+            last_err = PlanError(f"altitude change, free final time over {len(cands)} durations",
+                                 "; ".join(f"{c['duration_s']:g} s: {c['status']}" for c in cands),
+                                 last_err.iterations, last_err.residuals, last_err.result, last_err.advice)
         if raise_on_failure:
             raise last_err
         return last_err.result

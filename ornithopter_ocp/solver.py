@@ -77,7 +77,9 @@ class SolverError(RuntimeError):
 
         worst = ", ".join(f"{k} {val(v):.3g}{where(v)}"
                           for k, v in sorted(residuals.items(), key=lambda kv: -float(val(kv[1]))))
-        msg = f"{problem}: {status} after {iterations} iterations"
+        # a status that already counts the iterations (a record's description) is not followed by them again
+        msg = f"{problem}: {status}" + ("" if f"{iterations} iterations" in str(status) else
+                                       f" after {iterations} iterations")
         if worst:
             msg += f"; worst residuals: {worst}"
         if hint:

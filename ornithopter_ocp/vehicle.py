@@ -149,22 +149,22 @@ def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle
     return vehicle
 
 
-def _read_config_text(p: Path) -> str:
+def _read_config_text(p: Path, kind: str = "vehicle") -> str:
     """The text of a regular UTF-8 file of at most :data:`MAX_FILE_BYTES` (a FIFO or device is refused
-    before it is opened)."""
+    before it is opened). ``kind`` names the file in the messages ("vehicle", "scenario")."""
     try:
         st = os.stat(p)
     except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the vehicle file ({exc.strerror})") from exc
+        raise ConfigError(f"{p}: cannot read the {kind} file ({exc.strerror})") from exc
     if not stat.S_ISREG(st.st_mode):
-        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
-        raise ConfigError(f"{p}: cannot read the vehicle file ({kind}); expected a TOML file")
+        what = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise ConfigError(f"{p}: cannot read the {kind} file ({what}); expected a TOML file")
     if st.st_size > MAX_FILE_BYTES:
-        raise ConfigError(f"{p}: {st.st_size} bytes; expected a vehicle file of at most {MAX_FILE_BYTES} bytes")
+        raise ConfigError(f"{p}: {st.st_size} bytes; expected a {kind} file of at most {MAX_FILE_BYTES} bytes")
     try:
         data = p.read_bytes()
     except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the vehicle file ({exc.strerror})") from exc
+        raise ConfigError(f"{p}: cannot read the {kind} file ({exc.strerror})") from exc
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -126,6 +126,18 @@ def test_an_unreachable_target_fails_with_advice(model, paper_trim, h0):
     assert e.iterations > 0 and e.residuals
 
 
+def test_free_durations_that_all_fail_are_each_reported_and_rounding_warns(model, paper_trim, h0):
+    T = paper_trim.period_s
+    with pytest.warns(UserWarning, match=r"duration 1.03 s -> 8 wingbeats \(1 s\)"):
+        with pytest.raises(PlanError) as err:
+            plan_altitude_change(model, paper_trim, target_altitude=h0 + 5.0, duration=1.0,
+                                 free_durations=[1.03, 6 * T], progress=None)
+    e = err.value
+    assert "free final time over 2 durations" in str(e)
+    assert "0.75 s: " in e.status and "1 s: " in e.status
+    assert "the change takes at least" in e.advice
+
+
 def test_steady_climb_rates_span_the_tail_range_through_the_trim(planner, paper_trim):
     """The fixed-tail orbits: the trim's own tail pitch is level; a little less tail pitch climbs (the trim
     is on the slow side of the climb maximum), more descends."""

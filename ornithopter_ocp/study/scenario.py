@@ -158,7 +158,7 @@ def load_scenario(path: str | Path | None = None, *, quick: bool = False) -> Sce
         is invalid.
     """
     p = Path(path) if path is not None else default_scenario_path()
-    text = read_text(p)
+    text = read_text(p, "scenario")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
