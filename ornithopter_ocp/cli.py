@@ -2,7 +2,8 @@
 
 Degrees appear only here and in the vehicle/scenario files (flags named ``*-deg``); everything passed
 to the library is SI and radians. Exit codes: 0 done and verified; 2 bad input, a solver failure or a
-failed check (the message names which and by how much); 130 interrupted (nothing recorded as done).
+failed check (the message names which and by how much); 130 interrupted (nothing recorded as done;
+``reproduce`` and ``design-map`` keep what finished before and resume from it).
 """
 
 from __future__ import annotations
@@ -49,6 +50,10 @@ def _safe_stdout() -> None:
         os.dup2(devnull, sys.stdout.fileno())
 
 
+#: commands that keep finished stages or chunks and resume from them
+RESUMABLE = ("reproduce", "design-map")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``ornithopter-ocp`` console script."""
     from .cli_commands import HANDLERS, check_args
@@ -73,7 +78,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ornithopter-ocp {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"ornithopter-ocp {args.command}: interrupted (nothing recorded as done)", file=sys.stderr)
+        if args.command in RESUMABLE:
+            what = "the unfinished work is not recorded as done; what finished before is kept, and a rerun resumes"
+        else:
+            what = "nothing recorded as done"
+        print(f"ornithopter-ocp {args.command}: interrupted ({what})", file=sys.stderr)
         return 130
     except BrokenPipeError:
         _safe_stdout()

@@ -32,6 +32,8 @@ def test_two_workers_write_the_files_of_a_serial_run(tmp_path):
     assert set(_files(serial)) == {"trim", *STAGES}
     assert _files(parallel) == _files(serial)
     assert (parallel / "REPORT.md").read_text() == (serial / "REPORT.md").read_text()
+    # a quick run says so at the top of its report, naming the stages
+    assert "> **A quick run** (`reproduce --quick`, every stage)" in (serial / "REPORT.md").read_text()
     log = out.getvalue()
     # the trim ran before the stages that need it; all four ran
     assert log.index("trim: done") < log.index("levelup: running")

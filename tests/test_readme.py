@@ -38,6 +38,7 @@ def test_report_is_regenerated_from_the_stored_results():
 
     stored = (ROOT / "results" / "REPORT.md").read_text()
     assert render_report(ROOT / "results") == stored
+    assert "A quick run" not in stored  # the stored study is the full one
 
 
 def test_readme_shows_the_stored_figures():
