@@ -17,6 +17,7 @@ from importlib.metadata import PackageNotFoundError, version
 from .bvp import PeriodicSystem
 from .collocation import Mesh
 from .design import DesignMap, DesignSpec, design_map, design_spec
+from .design_boundary import refine_boundary
 from .design_opt import DesignOptError, DesignOptResult, optimize_design
 from .design_sens import TrimSensitivity, trim_sensitivity
 from .dynamics import Model, build_model
@@ -84,6 +85,7 @@ __all__ = [
     "DesignSpec",
     "design_map",
     "design_spec",
+    "refine_boundary",
     "ClosedLoopFloquet",
     "FeedbackLaw",
     "Flight",

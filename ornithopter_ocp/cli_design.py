@@ -30,6 +30,9 @@ def add_design_commands(sub, fmt, common) -> None:
     d.add_argument("--workers", type=int, default=None, help="worker processes of --scheduler local (default 2)")
     d.add_argument("--chunk-size", type=int, default=4,
                    help="designs per task (continuation runs within a chunk; part of the result's key)")
+    d.add_argument("--bisect-boundary", action="store_true",
+                   help="locate each crossing of |mu| = 1 by bisection between its two designs (to a thousandth "
+                        "of the grid step; about 10 more trims per crossing), written to OUT/design_boundary.json")
     d.add_argument("--no-progress", action="store_true", help="no progress bar")
     _add_optimize(sub, fmt, common)
 
@@ -56,15 +59,18 @@ def _add_optimize(sub, fmt, common) -> None:
     o.add_argument("--no-progress", action="store_true", help="no per-iteration lines on stderr")
 
 
-def _summary(res, out: Path, files: dict) -> str:
+def _summary(res, out: Path, files: dict, bisected=None) -> str:
     c = res.to_json()["counts"]
     lines = [f"design map -> {out}: {c['designs']} designs over {', '.join(res.vary)} at {res.spec.speed_mps:g} m/s; "
              f"{c['success']} trimmed and analysed, {c['stable']} stable, {c['failed']} failed; chunks: "
              f"{res.computed} computed, {res.reused} reused ({res.scheduler})"]
-    for b in res.boundary():
+    for b in (bisected if bisected is not None else res.boundary()):
         at = ", ".join(f"{k} = {v:g}" for k, v in b["at"].items())
+        how = (f"; bisected, {b['status']}, bracket [{b['bracket'][0]:.6g}, {b['bracket'][1]:.6g}], linear "
+               f"estimate {b['interpolated']:.6g}" if bisected is not None and b.get("bracket") else
+               "; linear between designs" + ("" if bisected is not None else ", --bisect-boundary to locate it"))
         lines.append(f"  stability boundary (|mu| = 1): {b['key']} = {b['value']:.6g}{' at ' + at if at else ''} "
-                     f"({b['direction']} with increasing {b['key']})")
+                     f"({b['direction']} with increasing {b['key']}{how})")
     for d in res.designs:
         if not d["success"]:
             vals = ", ".join(f"{k} = {v:g}" for k, v in d["values"].items())
@@ -93,10 +99,21 @@ def _cmd_design_map(args) -> int:
     png = out / "design_map.png"
     save_figure(plot_design_map(res), png)
     files = {"csv": out / "design_map.csv", "json": out / "design_map.json", "png": png}
+    bisected = None
+    if args.bisect_boundary:
+        from .design_boundary import refine_boundary
+        from .results import write_json
+
+        bisected = refine_boundary(res)
+        write_json(out / "design_boundary.json", {"spec_key": res.spec.key(), "boundary": bisected})
+        files["json"] = f"{files['json']}, {out / 'design_boundary.json'}"
     if args.json:
-        print(json.dumps(to_jsonable(res.to_json())))
+        data = res.to_json()
+        if bisected is not None:
+            data["boundary_refined"] = bisected
+        print(json.dumps(to_jsonable(data)))
     else:
-        print(_summary(res, out, files))
+        print(_summary(res, out, files, bisected))
     failed = len(res.designs) - res.success_count
     if failed:
         print(f"ornithopter-ocp design-map: error: {failed} of {len(res.designs)} designs not trimmed or not "

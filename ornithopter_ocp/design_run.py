@@ -162,7 +162,7 @@ def _empty(index, values) -> dict:
 
 
 def analyse_design(spec: DesignSpec, index, guess=None) -> tuple[dict, object]:
-    """Trim and analyse one design.
+    """Trim and analyse one design of the grid (:func:`analyse_values` at the grid index's values).
 
     Parameters
     ----------
@@ -170,6 +170,27 @@ def analyse_design(spec: DesignSpec, index, guess=None) -> tuple[dict, object]:
         The design map's definition.
     index : tuple of int
         The design's grid index.
+    guess : TrimResult, optional
+        Warm start (a neighbouring design's trim); ignored when it belongs to another model.
+
+    Returns
+    -------
+    (record, trim) : as :func:`analyse_values`.
+    """
+    return analyse_values(spec, spec.values_at(index), index, guess)
+
+
+def analyse_values(spec: DesignSpec, values: dict, index=(), guess=None) -> tuple[dict, object]:
+    """Trim and analyse the design with these key values (on the grid or between its points).
+
+    Parameters
+    ----------
+    spec : DesignSpec
+        The design map's definition (case, speed, the other settings).
+    values : dict
+        ``{key: value}`` in file units, one per axis.
+    index : tuple of int
+        The grid index recorded with the design (empty off the grid).
     guess : TrimResult, optional
         Warm start (a neighbouring design's trim); ignored when it belongs to
         another model.
@@ -185,7 +206,6 @@ def analyse_design(spec: DesignSpec, index, guess=None) -> tuple[dict, object]:
     from .floquet import floquet
     from .trim import TrimProblem
 
-    values = spec.values_at(index)
     rec = _empty(index, values)
     try:
         model = design_model_for(spec, values)

@@ -339,3 +339,32 @@ def test_stage_report_lines(tmp_path, serial_map):
 
     ax = stage_axis(load_vehicle(), quick=True)  # from the vehicle's own value forward
     assert ax.count == 3 and ax.start > ax.stop
+
+
+def test_the_boundary_is_bisected_and_a_fine_map_agrees():
+    """The reference vehicle's mass-centre boundary: 5 designs 10 mm apart put it at -39.7 mm by linear
+    interpolation (|mu| 0.98 -> 1.93 across the gap); bisection finds it within 10 um, and a map 0.5 mm
+    apart around that value crosses within one of its steps."""
+    from ornithopter_ocp.design_boundary import refine_boundary
+
+    coarse = design_map(design_spec(["body.mass_centre_x_m=-0.009512:-0.049512:5"], speed_mps=8.0, chunk_size=5))
+    (b,) = refine_boundary(coarse)
+    lo, hi = b["bracket"]
+    assert b["status"] == "converged" and hi - lo <= 1e-5 + 1e-12 and lo <= b["value"] <= hi
+    m_lo, m_hi = b["max_abs_multiplier"]
+    assert (m_lo - 1.0) * (m_hi - 1.0) <= 0  # the bracket straddles |mu| = 1
+    assert -0.049512 < b["value"] < -0.039512 and abs(b["value"] - b["interpolated"]) > 2e-3
+    fine = design_map(design_spec([f"body.mass_centre_x_m={b['value'] + 2e-3:.6f}:{b['value'] - 2e-3:.6f}:9"],
+                                  speed_mps=8.0, chunk_size=9))
+    (f,) = fine.boundary()
+    assert abs(f["value"] - b["value"]) <= 0.5e-3
+
+
+def test_cli_bisects_the_boundary_on_request(tmp_path, capsys):
+    out = tmp_path / "map"
+    assert main(["design-map", "--vary", "body.mass_centre_x_m=-0.029512:-0.049512:3", "--out", str(out),
+                 "--bisect-boundary", "--no-progress"]) == 0
+    text = capsys.readouterr().out
+    assert "bisected, converged" in text and "linear estimate" in text
+    saved = json.loads((out / "design_boundary.json").read_text())["boundary"]
+    assert len(saved) == 1 and -0.0455 < saved[0]["value"] < -0.0440

@@ -34,6 +34,7 @@ def stage_axis(vehicle, quick: bool):
 
 def _design(ctx: StudyContext) -> StageResult:
     from ..design import design_map, design_spec
+    from ..design_boundary import refine_boundary
     from ..plotting.design import plot_design_map
     from ..results import write_csv
     from .io import file_sha256
@@ -43,13 +44,15 @@ def _design(ctx: StudyContext) -> StageResult:
                        speed_mps=scen.trim.level_airspeed_mps, chunk_size=5)
     res = design_map(spec, progress=ctx.progress)
     data = res.to_json()
+    data["boundary_refined"] = refine_boundary(res)  # the grid's linear crossing, bisected to 1e-3 of a step
     ctx.write_json("design_map.json", data)
     header, rows = res.csv_rows()
     write_csv(ctx.out / "design_map.csv", header, rows)
     ctx.files["design_map.csv"] = file_sha256(ctx.out / "design_map.csv")
     ctx.save_figure(plot_design_map(res), "design_map.png")
     c = data["counts"]
-    bound = "; ".join(f"|mu| = 1 at {b['key']} = {b['value']:.5g} m" for b in data["boundary"]) or "no crossing"
+    bound = "; ".join(f"|mu| = 1 at {b['key']} = {b['value']:.5g} m (bisected: {b['status']}; the grid's linear "
+                      f"estimate {b['interpolated']:.5g} m)" for b in data["boundary_refined"]) or "no crossing"
     summary = (f"design -> {ctx.out}: {c['designs']} designs of {DESIGN_KEY}, {c['success']} analysed, {c['stable']} "
                f"stable; stability boundary: {bound}")
     return StageResult("design", summary, ctx.take_files(), data, res, exit_code=0 if c["failed"] == 0 else 2)
@@ -75,8 +78,11 @@ def report_lines(out) -> list[str]:
              f"Each design is the vehicle with `{key}` changed, trimmed in level flight at {d['speed_mps']:g} m/s "
              "(tail pitch and flapping frequency free, continuation along the map) and analysed by Floquet theory "
              "(figure `design_map.png`). Stable: every non-trivial multiplier inside the unit circle.", ""]
-    for b in d.get("boundary", []):
-        lines.append(f"Stability boundary (largest |multiplier| = 1): `{b['key']}` = {b['value']:.5g} "
+    for b in d.get("boundary_refined", d.get("boundary", [])):
+        how = (f" by bisection between designs ({b['steps']} trims, bracket [{b['bracket'][0]:.6g}, "
+               f"{b['bracket'][1]:.6g}]; the grid's linear interpolation gives {b['interpolated']:.5g})"
+               if b.get("bracket") else "")
+        lines.append(f"Stability boundary (largest |multiplier| = 1): `{b['key']}` = {b['value']:.5g}{how} "
                      f"({b['direction']} as it grows).")
     if not d.get("boundary"):
         lines.append("The largest |multiplier| does not cross 1 over the map.")
