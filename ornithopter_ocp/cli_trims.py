@@ -42,7 +42,9 @@ def _default_mesh():
 
 
 def _fail(cmd: str, result) -> int:
-    print(f"ornithopter-ocp {cmd}: error: {result.record.describe()}", file=sys.stderr)
+    from .trim import trim_advice
+
+    print(f"ornithopter-ocp {cmd}: error: {result.record.describe()}. {trim_advice(result)}", file=sys.stderr)
     return 2
 
 

@@ -32,7 +32,7 @@ from .trim_result import MEAN_KEYS, TrimResult
 from .trim_start import START_SPEED_FACTORS, cold_guess, cold_starts  # noqa: F401  (public here too)
 
 __all__ = ["TARGETS", "FREE_CHOICES", "TRIM_MESH", "COARSE_MESH", "TrimError", "TrimWarning", "TrimResult",
-           "TrimProblem", "trim", "cold_starts", "cold_guess"]
+           "TrimProblem", "trim", "trim_advice", "cold_starts", "cold_guess"]
 
 #: the default trim mesh (periodicity residual ~1e-9 for the reference vehicle; refined automatically)
 TRIM_MESH = Mesh(48, 6)
@@ -240,10 +240,7 @@ class TrimProblem:
             if search_others and result.success:
                 result = self._with_others(result, targets, theta, altitude, starts, kw)
         if not result.success and raise_on_failure:
-            hint = "Try another start (guess_speed, tail_pitch) or check that the targets are reachable"
-            if "mean_airspeed" in targets:
-                hint = (f"The target mean airspeed {targets['mean_airspeed']:g} m/s may be outside what the free "
-                        f"quantities {list(self.free)} within their bounds can reach; " + hint.lower())
+            hint = trim_advice(result)
             raise TrimError(f"trim (free {list(self.free)}, targets {targets})", result.record.describe(),
                             result.record.iterations, dict(result.record.residuals), result, hint)
         return result
@@ -293,6 +290,28 @@ def _inside(cache, sol) -> bool:
 def _same_trim(a: TrimResult, b: TrimResult) -> bool:
     return (abs(a.means["airspeed"] - b.means["airspeed"]) < 1e-3 * max(1.0, b.means["airspeed"])
             and np.allclose(a.orbit.p, b.orbit.p, rtol=1e-4, atol=1e-6))
+
+
+def trim_advice(result: TrimResult) -> str:
+    """What to try after a failed trim: a finer mesh when the orbit converged but its re-integration check
+    failed; otherwise another start, or targets within reach.
+
+    Parameters
+    ----------
+    result : TrimResult
+        The failed trim.
+    """
+    failed = {c.name for c in result.record.failed_checks}
+    if result.record.converged and failed == {"periodicity"}:  # the orbit is there; the mesh is too coarse
+        m = result.mesh
+        return (f"The collocation orbit converged, but its re-integration disagrees beyond the tolerance on the "
+                f"finest mesh tried ({m.intervals} intervals of degree {m.degree}, after the automatic "
+                f"refinements): give more intervals (at least {2 * m.intervals}) or a higher degree")
+    hint = "Try another start (guess_speed, tail_pitch) or check that the targets are reachable"
+    if "mean_airspeed" in result.targets:
+        hint = (f"The target mean airspeed {result.targets['mean_airspeed']:g} m/s may be outside what the free "
+                f"quantities {list(result.free)} within their bounds can reach; " + hint.lower())
+    return hint
 
 
 def orbit_means(system, orbit) -> dict:

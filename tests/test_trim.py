@@ -120,6 +120,18 @@ def test_infeasible_airspeed_fails_quickly_with_the_residuals(model):
     assert "60" in str(e) and "airspeed" in str(e) and e.residuals
 
 
+def test_a_mesh_too_coarse_for_the_check_says_how_fine_to_go(model, scenario):
+    """3 intervals are refined to 24 and the re-integration still disagrees: the advice names the finest mesh
+    and asks for twice its intervals; the airspeed advice of the 60 m/s trim above is for another failure."""
+    s = scenario.trim
+    with pytest.raises(TrimError) as err:
+        TrimProblem(model, mesh=Mesh(3, 6)).solve([0.0], tail_pitch=s.tail_pitch, altitude=s.altitude_m,
+                                                  guess_speed=s.airspeed_mps, guess_alpha=s.alpha)
+    e = err.value
+    assert e.result.record.converged and [c.name for c in e.result.record.failed_checks] == ["periodicity"]
+    assert e.result.mesh.intervals == 24 and "give more intervals (at least 48)" in e.advice
+
+
 def test_failure_can_be_returned_instead_of_raised(model):
     prob = TrimProblem(model, free=("tail_pitch", "frequency"), targets=("mean_airspeed", "mean_climb_rate"),
                        mesh=Mesh(12, 4))
