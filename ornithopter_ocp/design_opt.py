@@ -144,10 +144,12 @@ def _slsqp(ev: _Evaluator, bound: float, max_iter: int, say, radius: float = 1.0
         row = {"iteration": len(history) + 1, "values": _file_values(ev, xk), "power_W": s.power,
                "max_abs_multiplier": float(s.abs_multipliers[0]), "tail_pitch_rad": r.tail_pitch,
                "frequency_hz": 1.0 / r.period_s, "evaluations": ev.evaluations, "trust_radius": radius}
+        same = bool(history) and history[-1]["values"] == row["values"]
         history.append(row)
         vals = ", ".join(f"{k} = {v:.6g}" for k, v in row["values"].items())
-        say(f"optimize-design iteration {row['iteration']}: {vals}; power {s.power:.5f} W, "
-            f"max |mu| {row['max_abs_multiplier']:.5f} (trust radius {radius:g})")
+        say(f"optimize-design SLSQP iteration {row['iteration']}: {vals}; power {s.power:.5f} W, "
+            f"max |mu| {row['max_abs_multiplier']:.5f} (trust box of radius {radius:g} in scaled units"
+            f"{'; the design did not move' if same else ''})")
 
     for _ in range(outer):
         box_lo, box_hi = np.maximum(lo, x - radius), np.minimum(hi, x + radius)
