@@ -1,6 +1,6 @@
 """The stability boundary of a design map located by bisection between its grid points.
 
-:meth:`DesignMapResult.boundary` interpolates the largest |multiplier| linearly between neighbouring
+:meth:`DesignMap.boundary` interpolates the largest |multiplier| linearly between neighbouring
 designs. Across a coarse grid that can be far off: |mu| is not linear in a design key, and a different
 mode may take over between two points. Measured on the reference vehicle's mass-centre map (5 points,
 10 mm apart), the largest |mu| goes from 0.981 to 1.93 across one gap; linear interpolation puts the
@@ -48,11 +48,11 @@ def _walk_to(spec, crossing, vals, a, b):
 
 
 def refine_boundary(result, *, tol: float | None = None, max_steps: int = 30, progress=None) -> list[dict]:
-    """Every crossing of :meth:`~ornithopter_ocp.design.DesignMapResult.boundary`, bisected.
+    """Every crossing of :meth:`~ornithopter_ocp.design.DesignMap.boundary`, bisected.
 
     Parameters
     ----------
-    result : DesignMapResult
+    result : DesignMap
         A design map.
     tol : float, optional
         Width of the final bracket, in the key's file unit (default: a thousandth of the grid step).
