@@ -133,8 +133,8 @@ def _cmd_levelup(args) -> int:
         raise ValueError(f"--duration {duration:g} s is less than one wingbeat ({trim.period_s:g} s); plans span "
                          "whole wingbeats")
     if abs(beats * trim.period_s - duration) > 1e-9 * max(1.0, duration):  # plans span whole wingbeats
-        print(f"ornithopter-ocp levelup: duration {duration:g} s -> {beats} wingbeats ({beats * trim.period_s:g} s) for the replay "
-              "and the plan", file=sys.stderr)
+        print(f"ornithopter-ocp levelup: duration {duration:g} s -> {beats} wingbeats ({beats * trim.period_s:g} s) "
+              "for the replay and the plan", file=sys.stderr)
         duration = beats * trim.period_s
     steps = [math.degrees(v) for v in lv.replay_steps] if args.replay_steps_deg is None else args.replay_steps_deg
     settings = PlannerSettings(intervals_per_beat=args.intervals_per_beat, degree=args.degree,
