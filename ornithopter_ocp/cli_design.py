@@ -66,9 +66,13 @@ def _summary(res, out: Path, files: dict, bisected=None) -> str:
              f"{res.computed} computed, {res.reused} reused ({res.scheduler})"]
     for b in (bisected if bisected is not None else res.boundary()):
         at = ", ".join(f"{k} = {v:g}" for k, v in b["at"].items())
-        how = (f"; bisected, {b['status']}, bracket [{b['bracket'][0]:.6g}, {b['bracket'][1]:.6g}], linear "
-               f"estimate {b['interpolated']:.6g}" if bisected is not None and b.get("bracket") else
-               "; linear between designs" + ("" if bisected is not None else ", --bisect-boundary to locate it"))
+        if bisected is None:
+            how = "; linear between designs, --bisect-boundary to locate it"
+        elif b.get("bracket"):
+            how = (f"; bisected, {b['status']}, bracket [{b['bracket'][0]:.6g}, {b['bracket'][1]:.6g}], "
+                   f"linear estimate {b['interpolated']:.6g}")
+        else:
+            how = f"; linear between designs ({b['status']})"
         lines.append(f"  stability boundary (|mu| = 1): {b['key']} = {b['value']:.6g}{' at ' + at if at else ''} "
                      f"({b['direction']} with increasing {b['key']}{how})")
     for d in res.designs:

@@ -26,6 +26,7 @@ from .planner_hessian import PlannerHessian
 from .planner_jacobian import constraints_with_jacobian
 from .planner_nlp import PlannerNlp, PlannerSettings
 from .planner_progress import IpoptProgress
+from .planner_reach import reach_advice, steady_climb_rates
 from .planner_result import PlanResult
 from .record import Check, SolveRecord
 from .linearize import beat_map, interval_maps
@@ -252,52 +253,18 @@ class Planner:
         return np.asarray(sol["x"], float).ravel(), sol, self.solver.stats(), time.perf_counter() - t0
 
     def steady_climb_rates(self, samples: int = 17) -> list[tuple[float, float]]:
-        """Mean climb rates of the periodic orbits at fixed tail pitch across the tail range: ``[(tail pitch
-        [rad], climb rate [m/s]), ...]``, continued outwards from the trim (orbits that do not converge are
-        left out). A manoeuvre that starts and ends on the trim orbit has no kinetic energy to spend, so
-        its mean climb rate cannot in practice exceed the largest of these for long.
+        """Mean climb rates of the periodic orbits at fixed tail pitch across the tail range (see
+        :func:`~ornithopter_ocp.planner_reach.steady_climb_rates`).
 
         Parameters
         ----------
         samples : int
             Tail pitches across the range (odd: the trim's is one of them).
         """
-        from .trim import COARSE_MESH, TrimProblem
-
-        s = self.settings
-        prob = TrimProblem(self.model, free=(), targets=(), mesh=COARSE_MESH)
-        alt = float(self.model.altitude_of(self.trim.x0))
-        fracs = np.linspace(-1.0, 1.0, samples)
-        out = []
-        for side in (fracs[fracs >= 0], fracs[fracs < 0][::-1]):
-            guess = self.trim
-            for frac in side:
-                r = prob.solve((), p=self.trim.p, tail_pitch=self.trim.tail_pitch + frac * s.tail_range,
-                               altitude=alt, guess=guess, check=False, raise_on_failure=False)
-                if not r.record.converged:
-                    break  # past a fold of the branch: the farther ones are not on it either
-                out.append((float(r.tail_pitch), float(r.means["climb_rate"])))
-                guess = r
-        return sorted(set(out))
+        return steady_climb_rates(self.model, self.trim, self.settings.tail_range, samples)
 
     def _advice(self, change: float) -> str:
-        """Why a plan may have failed: the required mean climb rate against the steady climb rates the tail
-        range allows (periodic orbits at fixed tail pitch, climb rate free)."""
-        need = change / self.duration
-        s = self.settings
-        rates = self.steady_climb_rates()
-        if rates:
-            (d_min, v_min), (d_max, v_max) = min(rates, key=lambda r: r[1]), max(rates, key=lambda r: r[1])
-            span = (f"steady flight at fixed tail pitch within the range climbs at {v_min:+.3f} m/s "
-                    f"(tail {math.degrees(d_min):.1f} deg) to {v_max:+.3f} m/s (tail {math.degrees(d_max):.1f} deg)")
-            bound = v_max if need > 0 else v_min
-            if abs(need) > abs(bound) and bound * need > 0:
-                span += f"; at that best steady rate the change takes at least {change / bound:.1f} s"
-        else:
-            span = "no steady orbit was found within the tail range"
-        return (f"The manoeuvre needs a mean climb rate of {need:+.3f} m/s; {span}. The target may be unreachable "
-                f"within the tail-pitch range (+/-{math.degrees(s.tail_range):g} deg) and rate limit "
-                f"({math.degrees(s.rate_limit):g} deg/s) in this time: try a longer duration or a smaller change")
+        return reach_advice(change, self.duration, self.steady_climb_rates(), self.settings)
 
     def _result(self, z, cost, record, target, h0) -> PlanResult:
         nlp = self.nlp
