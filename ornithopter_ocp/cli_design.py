@@ -75,6 +75,9 @@ def _summary(res, out: Path, files: dict, bisected=None) -> str:
             how = f"; linear between designs ({b['status']})"
         lines.append(f"  stability boundary (|mu| = 1): {b['key']} = {b['value']:.6g}{' at ' + at if at else ''} "
                      f"({b['direction']} with increasing {b['key']}{how})")
+    if not res.boundary():
+        lines.append(f"  no crossing of |mu| = 1 along any axis ({c['stable']} of {c['success']} analysed designs "
+                     "stable)")
     for d in res.designs:
         if not d["success"]:
             vals = ", ".join(f"{k} = {v:g}" for k, v in d["values"].items())
@@ -101,20 +104,22 @@ def _cmd_design_map(args) -> int:
     res = design_map(spec, out=out, scheduler=args.scheduler, workers=args.workers,
                      progress=not args.no_progress, say=lambda m: print(m, file=sys.stderr, flush=True))
     png = out / "design_map.png"
-    save_figure(plot_design_map(res), png)
     files = {"csv": out / "design_map.csv", "json": out / "design_map.json", "png": png}
+    data = res.to_json()
     bisected = None
+    bfile = out / "design_boundary.json"
     if args.bisect_boundary:
         from .design_boundary import refine_boundary
         from .results import write_json
 
-        bisected = refine_boundary(res)
-        write_json(out / "design_boundary.json", {"spec_key": res.spec.key(), "boundary": bisected})
-        files["json"] = f"{files['json']}, {out / 'design_boundary.json'}"
+        say = (lambda m: None) if args.no_progress else (lambda m: print(m, file=sys.stderr, flush=True))
+        bisected = data["boundary_refined"] = refine_boundary(res, progress=say)
+        write_json(bfile, {"spec_key": res.spec.key(), "boundary": bisected})
+        files["json"] = f"{files['json']}, {bfile}"
+    elif bfile.exists():  # an earlier map's bisection in this folder: not this map's
+        bfile.unlink()
+    save_figure(plot_design_map(data), png)
     if args.json:
-        data = res.to_json()
-        if bisected is not None:
-            data["boundary_refined"] = bisected
         print(json.dumps(to_jsonable(data)))
     else:
         print(_summary(res, out, files, bisected))

@@ -96,24 +96,30 @@ class DesignMap:
         return sum(bool(d["stable"]) for d in self.designs)
 
     def boundary(self) -> list[dict]:
-        """Crossings of the stability boundary (largest |multiplier| = 1) along the last axis, linearly
-        interpolated between neighbouring analysed designs: ``{at: {other keys: value}, key, value,
-        direction}`` (``direction`` "destabilising" when |mu| grows through 1 with the key)."""
+        """Crossings of the stability boundary (largest |multiplier| = 1) along every axis, linearly
+        interpolated between neighbouring analysed designs of each grid line: ``{at: {other keys: value},
+        key, value, direction}`` (``key`` the axis the crossing lies on; ``direction`` "destabilising" when
+        |mu| grows through 1 with the key)."""
         mult = self.grid("max_abs_multiplier")
         ok = self.grid("success") == 1.0
-        vals = self.spec.axes[-1].values
+        axes = self.spec.axes
         out = []
-        for idx in np.ndindex(*self.spec.shape[:-1]):
-            m, good = mult[idx], ok[idx]
-            for j in range(len(vals) - 1):
-                if not (good[j] and good[j + 1]) or (m[j] - 1.0) * (m[j + 1] - 1.0) > 0 or m[j] == m[j + 1]:
-                    continue
-                s = (1.0 - m[j]) / (m[j + 1] - m[j])
-                at = {a.key: float(a.values[i]) for a, i in zip(self.spec.axes[:-1], idx)}
-                value = float(vals[j] + s * (vals[j + 1] - vals[j]))
-                out.append({"at": at, "key": self.spec.axes[-1].key, "value": value,
-                            "direction": "destabilising" if (m[j + 1] - m[j]) * (vals[j + 1] - vals[j]) > 0
-                            else "stabilising"})
+        for ax_i, axis in enumerate(axes):
+            vals = axis.values
+            others = [j for j in range(len(axes)) if j != ax_i]
+            for idx in np.ndindex(*[self.spec.shape[j] for j in others]):
+                sel = list(idx)
+                sel.insert(ax_i, slice(None))
+                m, good = mult[tuple(sel)], ok[tuple(sel)]
+                for j in range(len(vals) - 1):
+                    if not (good[j] and good[j + 1]) or (m[j] - 1.0) * (m[j + 1] - 1.0) > 0 or m[j] == m[j + 1]:
+                        continue
+                    s = (1.0 - m[j]) / (m[j + 1] - m[j])
+                    at = {axes[k].key: float(axes[k].values[i]) for k, i in zip(others, idx)}
+                    value = float(vals[j] + s * (vals[j + 1] - vals[j]))
+                    out.append({"at": at, "key": axis.key, "value": value,
+                                "direction": "destabilising" if (m[j + 1] - m[j]) * (vals[j + 1] - vals[j]) > 0
+                                else "stabilising"})
         return out
 
     def to_json(self) -> dict:

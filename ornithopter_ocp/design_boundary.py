@@ -48,14 +48,15 @@ def _walk_to(spec, crossing, vals, a, b):
 
 
 def refine_boundary(result, *, tol: float | None = None, max_steps: int = 30, progress=None) -> list[dict]:
-    """Every crossing of :meth:`~ornithopter_ocp.design.DesignMap.boundary`, bisected.
+    """Every crossing of :meth:`~ornithopter_ocp.design.DesignMap.boundary` (along every axis of the map),
+    bisected.
 
     Parameters
     ----------
     result : DesignMap
         A design map.
     tol : float, optional
-        Width of the final bracket, in the key's file unit (default: a thousandth of the grid step).
+        Width of the final bracket, in the key's file unit (default: a thousandth of that axis's grid step).
     max_steps : int
         Bisections at most per crossing.
     progress : callable, optional
@@ -68,14 +69,22 @@ def refine_boundary(result, *, tol: float | None = None, max_steps: int = 30, pr
         ``bracket`` and ``max_abs_multiplier`` at its ends, ``steps``, ``direction``, ``interpolated``
         (the grid's linear estimate) and ``status`` ("converged", or why the bisection stopped).
     """
+    import math
+
     from .design_run import analyse_values
 
+    if not (hasattr(result, "spec") and hasattr(result, "designs") and hasattr(result, "boundary")):
+        raise TypeError(f"result is a {type(result).__name__}; expected a DesignMap (oo.design_map)")
+    if tol is not None and not (isinstance(tol, (int, float)) and math.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol = {tol!r}; expected a finite width > 0 in the key's file unit")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 1:
+        raise ValueError(f"max_steps = {max_steps!r}; expected an integer >= 1")
     spec = result.spec
-    vals = spec.axes[-1].values
-    step = abs(float(vals[1] - vals[0])) if len(vals) > 1 else 0.0
-    width = tol if tol is not None else 1e-3 * step
     out = []
     for crossing in result.boundary():
+        vals = next(a.values for a in spec.axes if a.key == crossing["key"])
+        step = abs(float(vals[1] - vals[0])) if len(vals) > 1 else 0.0
+        width = tol if tol is not None else 1e-3 * step
         ends = _bracket(result, crossing)
         entry = {"key": crossing["key"], "at": crossing["at"], "direction": crossing["direction"],
                  "interpolated": crossing["value"], "steps": 0}

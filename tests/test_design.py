@@ -227,6 +227,32 @@ def test_boundary_interpolation(serial_map):
     assert len(b) == 1 and b[0]["value"] == pytest.approx(-0.0105) and b[0]["direction"] == "stabilising"
 
 
+def test_boundary_along_every_axis_of_a_2d_map():
+    """Crossings along the first axis are found too (one per column), not only along the last."""
+    from ornithopter_ocp.design import DesignMap
+
+    spec = design_spec(["body.mass_centre_x_m=-0.03:-0.05:3", "tail.hinge_x_m=-0.15:-0.19:3"], speed_mps=8.0)
+    mult = {(0, 0): 0.97, (0, 1): 0.97, (0, 2): 0.97, (1, 0): 0.98, (1, 1): 0.98, (1, 2): 0.98,
+            (2, 0): 3.8, (2, 1): 1.9, (2, 2): 1.4}
+    designs = tuple({"index": list(i), "values": spec.values_at(i), "success": True, "stable": m < 1,
+                     "max_abs_multiplier": m} for i, m in sorted(mult.items()))
+    b = DesignMap(spec=spec, designs=designs).boundary()
+    assert [x["key"] for x in b] == ["body.mass_centre_x_m"] * 3
+    assert [x["at"]["tail.hinge_x_m"] for x in b] == pytest.approx([-0.15, -0.17, -0.19])
+    assert all(-0.05 < x["value"] < -0.04 and x["direction"] == "stabilising" for x in b)
+
+
+def test_refine_boundary_rejects_bad_arguments(serial_map):
+    from ornithopter_ocp.design_boundary import refine_boundary
+
+    with pytest.raises(TypeError, match="expected a DesignMap"):
+        refine_boundary([])
+    with pytest.raises(ValueError, match="tol = 0"):
+        refine_boundary(serial_map, tol=0)
+    with pytest.raises(ValueError, match="max_steps = -3"):
+        refine_boundary(serial_map, max_steps=-3)
+
+
 def test_missing_dask_names_the_extra(monkeypatch, tmp_path, capsys):
     import sys
 
@@ -363,8 +389,14 @@ def test_the_boundary_is_bisected_and_a_fine_map_agrees():
 def test_cli_bisects_the_boundary_on_request(tmp_path, capsys):
     out = tmp_path / "map"
     assert main(["design-map", "--vary", "body.mass_centre_x_m=-0.029512:-0.049512:3", "--out", str(out),
-                 "--bisect-boundary", "--no-progress"]) == 0
-    text = capsys.readouterr().out
-    assert "bisected, converged" in text and "linear estimate" in text
+                 "--bisect-boundary"]) == 0
+    captured = capsys.readouterr()
+    assert "bisected, converged" in captured.out and "linear estimate" in captured.out
+    assert "boundary body.mass_centre_x_m: [" in captured.err  # the bisection's progress
     saved = json.loads((out / "design_boundary.json").read_text())["boundary"]
     assert len(saved) == 1 and -0.0455 < saved[0]["value"] < -0.0440
+    # the same folder reused for a map without a crossing, unbisected: no stale boundary file, and it says so
+    assert main(["design-map", "--vary", "body.mass_centre_x_m=-0.012:-0.008:3", "--out", str(out),
+                 "--no-progress"]) == 0
+    assert "no crossing of |mu| = 1" in capsys.readouterr().out
+    assert not (out / "design_boundary.json").exists()

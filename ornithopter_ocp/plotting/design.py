@@ -47,13 +47,30 @@ def _line_panels(axs, axes, grid, ok):
             ax.plot(x[~ok], np.full((~ok).sum(), base), "rx", label="failed")
             ax.legend(fontsize=8)
         if name == "max_abs_multiplier":
-            ax.axhline(1.0, color="k", ls="--", lw=1, label="stability boundary")
+            ax.axhline(1.0, color="k", ls="--", lw=1, label="|mu| = 1")
             pos = y[np.isfinite(y) & (y > 0)]
             if pos.size and pos.max() > 10 * pos.min():
                 ax.set_yscale("log")
         ax.set_xlabel(axes[0]["key"])
         ax.set_ylabel(label)
+        ax.tick_params(axis="x", labelrotation=30)
         ax.grid(alpha=0.3)
+
+
+def _mark_bisected(axs, axes, bisected):
+    """The bisected boundary: a vertical line on a line plot, points on a 2-D map."""
+    pts = [b for b in bisected if b.get("bracket")]
+    if not pts:
+        return
+    for ax in axs:
+        if len(axes) == 1:
+            for k, b in enumerate(pts):
+                ax.axvline(b["value"], color="r", ls=":", lw=1.5, label="boundary (bisected)" if k == 0 else None)
+        else:
+            xy = [(b["value"] if b["key"] == axes[1]["key"] else b["at"][axes[1]["key"]],
+                   b["value"] if b["key"] == axes[0]["key"] else b["at"][axes[0]["key"]]) for b in pts]
+            ax.plot(*zip(*xy), "r*", ms=9, label="boundary (bisected)")
+        ax.legend(fontsize=8, loc="best")
 
 
 def _map_panels(axs, axes, grid, ok, sl):
@@ -91,7 +108,9 @@ def plot_design_map(result, ax=None):
     Parameters
     ----------
     result : DesignMap or dict
-        A :class:`~ornithopter_ocp.design.DesignMap` or its JSON (``axes``, ``designs``).
+        A :class:`~ornithopter_ocp.design.DesignMap` or its JSON (``axes``, ``designs``; with
+        ``boundary_refined`` from :func:`~ornithopter_ocp.design_boundary.refine_boundary`, the bisected
+        boundary is marked).
     ax : sequence of three Axes, optional
         Panels for the largest |multiplier| (stability boundary: |mu| = 1, red contour / dashed line), the
         mean power [W] and the trim tail pitch [deg]; a new figure when omitted.
@@ -116,6 +135,8 @@ def plot_design_map(result, ax=None):
         if len(axes) > 2:
             title += "; " + ", ".join(f"{a['key']} = {a['values'][a['count'] // 2]:g}" for a in axes[2:])
         _map_panels(axs, axes, grid, ok, sl)
+    if d.get("boundary_refined") and len(axes) <= 2:
+        _mark_bisected(axs, axes, d["boundary_refined"])
     counts = d.get("counts", {})
     if counts:
         title += (f" ({counts.get('success', 0)} of {counts.get('designs', 0)} analysed, "

@@ -49,7 +49,7 @@ def _design(ctx: StudyContext) -> StageResult:
     header, rows = res.csv_rows()
     write_csv(ctx.out / "design_map.csv", header, rows)
     ctx.files["design_map.csv"] = file_sha256(ctx.out / "design_map.csv")
-    ctx.save_figure(plot_design_map(res), "design_map.png")
+    ctx.save_figure(plot_design_map(data), "design_map.png")  # the bisected boundary marked
     c = data["counts"]
     bound = "; ".join(f"|mu| = 1 at {b['key']} = {b['value']:.5g} m (bisected: {b['status']}; the grid's linear "
                       f"estimate {b['interpolated']:.5g} m)" for b in data["boundary_refined"]) or "no crossing"
