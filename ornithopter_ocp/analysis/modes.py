@@ -37,9 +37,11 @@ from ..periodic.floquet import (  # noqa: F401  (generic_floquet, jacobian_at_no
     FLOQUET_TOL, FloquetError, FloquetResult, Mode, analyse_orbit, averaged_eigenvalues, generic_floquet,
     jacobian_at_nodes, match_nearest, mesh_change_check, sensitivity_check, with_modes)
 from ..periodic.floquet import floquet as orbit_floquet
+from .lateral import label_modes_6, lateral_checks, other_controls
 from .simulate import simulate_cvodes
 from .trim import TrimProblem
 from .trim_result import TrimResult
+from .trim_start import planar_twin
 
 __all__ = ["floquet", "vehicle_floquet", "exponent_continuation", "label_modes"]
 
@@ -183,7 +185,11 @@ def variational_jacobians(model, trim, refinement: int = VARIATIONAL_REFINEMENT)
 
 
 def _simulated_growth(model, trim, mode: Mode, phi_red: np.ndarray, periods: int, eps: float = 1e-5):
-    """Growth per period of the mode's component in a nonlinear flight from the perturbed orbit."""
+    """Growth per period of the mode's component in a nonlinear flight from the perturbed orbit (over fewer
+    periods for a mode that decays by more than 1e-6 sooner: below that its component is integration noise)."""
+    mu = abs(mode.multiplier)
+    if 0.0 < mu < 1.0 and mu**periods < 1e-6:
+        periods = max(1, int(math.log(1e-6) / math.log(mu)))
     d = model.description
     per = d.indices("states", d.periodic_states)
     vals, vl = np.linalg.eig(phi_red.T)  # left eigenvectors
@@ -194,7 +200,7 @@ def _simulated_growth(model, trim, mode: Mode, phi_red: np.ndarray, periods: int
     x0[per] += eps * v / np.max(np.abs(v / scale))
     T = trim.period_s
     sim = simulate_cvodes(model, x0, periods * T, trim.tail_pitch, trim.p, t_out=np.arange(periods + 1) * T,
-                          rtol=1e-12, atol=1e-14)
+                          rtol=1e-12, atol=1e-14, controls=other_controls(model, trim))
     c = np.array([w @ (sim.x[k, per] - trim.x0[per]) for k in range(periods + 1)])
     return float(np.abs(c[-1] / c[0]) ** (1.0 / periods)), tuple((np.abs(c) / abs(c[0])).tolist())
 
@@ -232,9 +238,16 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
         system, t=None, X=None, p=trim.orbit.p, period=trim.period_s, mesh=vmesh,
         periodic_states=d.periodic_states, autonomous=False, A_nodes=A_nodes)
     timings["collocation"] = time.perf_counter() - t0
-    modes = label_modes(modes, trim.means["airspeed"])
+    speed = trim.means["airspeed"]
+    if model.dof == 6:
+        modes = label_modes_6(modes, d, lambda ms: label_modes(ms, speed))
+        extras_6 = {"state_scales": dict(zip(d.state_names, d.scales("states").tolist())),
+                    "cyclic_states": list(d.cyclic), "dof": 6}
+    else:
+        modes = label_modes(modes, speed)
+        extras_6 = {}
     extras: dict = {"averaged_eigenvalues": averaged_eigenvalues(system, vmesh, A_nodes),
-                    "variational_mesh": vmesh.to_json()}
+                    "variational_mesh": vmesh.to_json(), **extras_6}
     diagnostics: dict = {}
     phi_s = None
     if verify:
@@ -266,12 +279,35 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
         worst = max(abs(m.growth_per_period_simulated - abs(m.multiplier)) for m in modes) if modes else 0.0
         checks.append(Check(name="growth", value=worst, tolerance=1e-3,
                             description=f"max | simulated growth per period - |mu| | over {confirm_periods} periods "
-                                        "of CVODES flight from the perturbed orbit (perturbation 1e-5, nonlinear)"))
+                                        "of CVODES flight from the perturbed orbit (perturbation 1e-5, nonlinear; "
+                                        "fewer periods for a mode that decays below 1e-6 sooner)"))
         timings["confirmation"] = time.perf_counter() - t0
     record = SolveRecord(converged=True, status="condensation", method="collocation condensation",
                          checks=tuple(checks), diagnostics=diagnostics, solve_time_s=sum(timings.values()))
-    return FloquetResult(orbit=trim, multipliers=mults, trivial=trivial, monodromy=phi, modes=tuple(modes),
-                         record=record, monodromy_sensitivity=phi_s, extras=extras, timings=timings)
+    result = FloquetResult(orbit=trim, multipliers=mults, trivial=trivial, monodromy=phi, modes=tuple(modes),
+                           record=record, monodromy_sensitivity=phi_s, extras=extras, timings=timings)
+    if model.dof == 6 and verify:
+        t0 = time.perf_counter()
+        lat_checks, extras["lateral"] = lateral_checks(model, trim, result, vmesh, A_nodes,
+                                                       planar=_planar_floquet(model, trim))
+        timings["lateral"] = time.perf_counter() - t0
+        record = replace(record, checks=tuple(checks) + tuple(lat_checks), solve_time_s=sum(timings.values()))
+        result = replace(result, record=record, extras=extras, timings=timings)
+    return result
+
+
+def _planar_floquet(model, trim):
+    """The longitudinal model's Floquet result at a symmetric 6-DOF trim (None when the trim is not symmetric or
+    the planar trim fails)."""
+    d = model.description
+    if any(abs(v) > 1e-12 for v in other_controls(model, trim).values()) or np.abs(
+            trim.X[d.indices("states", ("y_E", "phi", "psi", "v", "p", "r"))]).max() > 1e-9:
+        return None
+    twin = planar_twin(model)
+    prob = TrimProblem(twin, free=trim.free, targets=tuple(trim.targets), mesh=trim.mesh)
+    t3 = prob.solve(tuple(trim.targets.values()), p=trim.p, tail_pitch=trim.tail_pitch,
+                    altitude=float(model.altitude_of(trim.x0)), raise_on_failure=False)
+    return vehicle_floquet(twin, t3) if t3.success else None
 
 
 def _refined_trim(model, trim):

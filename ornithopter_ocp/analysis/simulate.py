@@ -23,7 +23,7 @@ from ..vehicle.dynamics import Model
 from ..vehicle.tail_schedule import TailSchedule
 
 __all__ = ["SimulationResult", "rk4_step_function", "rk4_horizon_function", "simulate", "simulate_cvodes",
-           "level_flight_state"]
+           "level_flight_state", "control_rows"]
 
 
 def _rhs_of(model: Model, compiled: bool) -> tuple[ca.Function, str]:
@@ -34,7 +34,8 @@ def _rhs_of(model: Model, compiled: bool) -> tuple[ca.Function, str]:
     c = model.compiled_flow()
     if not c.compiled:
         return model.rhs, f"casadi-vm ({c.message})"
-    t, x, u, p = (ca.MX.sym(n, *s) for n, s in (("t", (1, 1)), ("x", (model.nx, 1)), ("u", (1, 1)),
+    nu = len(model.control_names)
+    t, x, u, p = (ca.MX.sym(n, *s) for n, s in (("t", (1, 1)), ("x", (model.nx, 1)), ("u", (nu, 1)),
                                                   ("p", (len(model.param_names), 1))))
     fn = ca.Function("rhs_compiled", [t, x, u, p], [c.function(t, x, u, p)[0]], ["t", "x", "u", "p"], ["xdot"])
     return fn, f"compiled ({c.message})"
@@ -60,9 +61,10 @@ def rk4_step_function(model: Model, steps_per_period: int, *, compiled: bool = T
         raise ValueError(f"steps_per_period = {steps_per_period}; expected an integer >= 1")
     rhs, _ = _rhs_of(model, compiled)
     sym = ca.MX.sym if compiled else ca.SX.sym
-    xt, u0, u1, p = sym("xt", 7), sym("u0"), sym("u1"), sym("p", len(model.param_names))
+    nx, nu = model.nx, len(model.control_names)
+    xt, u0, u1, p = sym("xt", nx + 1), sym("u0", nu), sym("u1", nu), sym("p", len(model.param_names))
     h = 1.0 / (p[model.param_names.index("frequency")] * n)
-    x, t = xt[0:6], xt[6]
+    x, t = xt[0:nx], xt[nx]
     um = 0.5 * (u0 + u1)
     k1 = rhs(t, x, u0, p)
     k2 = rhs(t + h / 2, x + h / 2 * k1, um, p)
@@ -75,8 +77,9 @@ def rk4_step_function(model: Model, steps_per_period: int, *, compiled: bool = T
 def rk4_horizon_function(model: Model, steps: int, steps_per_period: int, *, compiled: bool = True) -> ca.Function:
     """Named Function ``rk4_horizon(x0, t0, u0, u1, p) -> X``: ``steps`` RK4 steps in one call.
 
-    ``u0``, ``u1`` are 1 x steps rows (tail pitch at each step's start and end); ``X`` is 6 x
-    (steps + 1), the states at the grid times ``t0 + k / (f n)`` including ``x0``.
+    ``u0``, ``u1`` are nu x steps (the controls at each step's start and end; one row, the tail pitch, for the
+    longitudinal model); ``X`` is nx x (steps + 1), the states at the grid times ``t0 + k / (f n)`` including
+    ``x0``.
 
     Parameters
     ----------
@@ -91,11 +94,12 @@ def rk4_horizon_function(model: Model, steps: int, steps_per_period: int, *, com
     """
     step = rk4_step_function(model, steps_per_period, compiled=compiled)
     acc = step.mapaccum("rk4_steps", int(steps))
-    x0, t0 = ca.MX.sym("x0", 6), ca.MX.sym("t0")
-    u0, u1 = ca.MX.sym("u0", 1, int(steps)), ca.MX.sym("u1", 1, int(steps))
+    nx, nu = model.nx, len(model.control_names)
+    x0, t0 = ca.MX.sym("x0", nx), ca.MX.sym("t0")
+    u0, u1 = ca.MX.sym("u0", nu, int(steps)), ca.MX.sym("u1", nu, int(steps))
     p = ca.MX.sym("p", len(model.param_names))
     xt = acc(ca.vertcat(x0, t0), u0, u1, p)
-    return ca.Function("rk4_horizon", [x0, t0, u0, u1, p], [ca.horzcat(x0, xt[0:6, :])],
+    return ca.Function("rk4_horizon", [x0, t0, u0, u1, p], [ca.horzcat(x0, xt[0:nx, :])],
                        ["x0", "t0", "u0", "u1", "p"], ["X"])
 
 
@@ -174,8 +178,9 @@ class SimulationResult(Result):
             "force_x_N": o["force_x"],
             "force_z_N": o["force_z"],
             "moment_Nm": o["moment"],
-            "wing_lift_N": o["wing_lift"],
-            "wing_thrust_N": o["wing_thrust"],
+            **{f"{k}_N": o[k] for k in ("wing_lift", "wing_thrust", "force_y") if k in o},
+            **{f"{k}_Nm": o[k] for k in ("moment_x", "moment_y", "moment_z") if k in o},
+            **{f"{k}_rad": o[k] for k in ("sideslip", "bank", "fin_alpha") if k in o},
             "tail_alpha_rad": o["tail_alpha"],
             "tail_pitch_rad": self.tail_pitch,
             "u": self.schedule.to_json(),
@@ -185,8 +190,13 @@ class SimulationResult(Result):
             **self.info,
         }
 
-    CSV_COLUMNS = ("t_s", "x_E", "z_E", "theta", "u", "w", "q", "tail_pitch_rad", "altitude_m", "airspeed_mps",
-                   "alpha_rad", "flight_path_angle_rad", "force_x_N", "force_z_N", "moment_Nm")
+    CSV_TAIL = ("tail_pitch_rad", "altitude_m", "airspeed_mps", "alpha_rad", "flight_path_angle_rad", "force_x_N",
+                "force_z_N", "moment_Nm")
+
+    @property
+    def CSV_COLUMNS(self) -> tuple:  # noqa: N802  (a class constant of earlier versions)
+        """Columns of :meth:`csv_rows`: time, the states by name, then the tail pitch and outputs."""
+        return ("t_s", *self.state_names, *self.CSV_TAIL)
 
     def csv_rows(self):
         """Rows matching :attr:`CSV_COLUMNS`."""
@@ -212,18 +222,55 @@ def _validate(model: Model, x0, duration: float, p) -> tuple[np.ndarray, np.ndar
 
 
 def _outputs(model: Model, t, x, u, p) -> dict:
+    """Outputs and aerodynamic quantities along a flight; vector outputs (the 6-DOF force and moment) are split
+    into ``_x, _y, _z`` entries, and ``moment`` is the pitching moment in both models."""
     n = t.size
     out = model.outputs.map(n)(t, x.T, u, p)
     aero = model.aero.map(n)(t, x.T, u, p)
     names = list(model.outputs.name_out()) + list(model.aero.name_out())
-    arrays = [np.array(v).ravel() for v in list(out) + list(aero)]
-    d = dict(zip(names, arrays))
+    d = {}
+    for name, v in zip(names, list(out) + list(aero)):
+        a = np.array(v)
+        if name in ("force", "moment") and a.ndim == 2 and a.shape[0] == 3:
+            for i, c in enumerate("xyz"):
+                d[f"{name}_{c}"] = a[i]
+        else:
+            d[name] = a.ravel()
+    if "moment_y" in d:
+        d["moment"] = d["moment_y"]
     return d
+
+
+def control_rows(model: Model, sched_values: np.ndarray, controls: dict | None = None) -> np.ndarray:
+    """The controls along a flight as nu x n rows: the tail pitch from its schedule, every other control held at
+    its value in ``controls`` (zero when not given).
+
+    Parameters
+    ----------
+    model : Model
+        The model (its control names).
+    sched_values : ndarray (n,)
+        Tail pitch along the flight [rad].
+    controls : dict, optional
+        Other controls by name (SI).
+    """
+    names = model.control_names
+    controls = dict(controls or {})
+    for k, v in controls.items():
+        if k not in names or k == "tail_pitch":
+            raise ValueError(f"control {k!r}; expected one of {[n for n in names if n != 'tail_pitch']} (the tail "
+                             "pitch comes from its schedule)")
+        if not math.isfinite(v):
+            raise ValueError(f"control {k} = {v!r}; expected a finite number")
+    rows = np.zeros((len(names), np.size(sched_values)))
+    for i, n in enumerate(names):
+        rows[i] = sched_values if n == "tail_pitch" else float(controls.get(n, 0.0))
+    return rows
 
 
 def simulate(model: Model, x0, duration: float, tail: TailSchedule | float, p=None, *, t0: float = 0.0,
              steps_per_period: int = 64, compiled: bool = True, horizon_fn: ca.Function | None = None,
-             outputs: bool = True) -> SimulationResult:
+             outputs: bool = True, controls: dict | None = None) -> SimulationResult:
     """Simulate with the fixed-step RK4 Function.
 
     Parameters
@@ -247,8 +294,12 @@ def simulate(model: Model, x0, duration: float, tail: TailSchedule | float, p=No
         A prebuilt :func:`rk4_horizon_function` of the right length (reused between calls).
     outputs : bool
         Evaluate the outputs along the flight (``result.outputs``; an empty dict when False).
+    controls : dict, optional
+        The other controls of the model (6-DOF: ``rudder``, ``flap_differential``, [rad]), held constant; zero
+        when not given.
     """
     x0, p = _validate(model, x0, duration, p)
+    control_rows(model, np.zeros(1), controls)  # names and values checked before anything runs
     sched = tail if isinstance(tail, TailSchedule) else TailSchedule.constant(float(tail))
     f = p[model.param_names.index("frequency")]
     h = 1.0 / (f * steps_per_period)
@@ -258,30 +309,38 @@ def simulate(model: Model, x0, duration: float, tail: TailSchedule | float, p=No
     fn = horizon_fn if horizon_fn is not None else rk4_horizon_function(model, n, steps_per_period, compiled=compiled)
     tic = time.perf_counter()
     with interruptible():
-        X = np.array(fn(x0, t0, u0[None, :], u1[None, :], p)).T
+        X = np.array(fn(x0, t0, control_rows(model, u0, controls), control_rows(model, u1, controls), p)).T
     wall = time.perf_counter() - tic
     u = sched.value(t)
     res = SimulationResult(t=t, x=X, tail_pitch=u, p=p, param_names=model.param_names, state_names=model.state_names,
                            schedule=sched, method="rk4", steps_per_period=steps_per_period, wall_time_s=wall,
-                           outputs=_outputs(model, t, X, u, p) if outputs else {})
+                           outputs=_outputs(model, t, X, control_rows(model, u, controls), p) if outputs else {})
     return res
 
 
-def _cvodes_segment(model: Model, sched: TailSchedule, t_a: float, t_grid: np.ndarray, rtol: float, atol: float):
+def _cvodes_segment(model: Model, sched: TailSchedule, t_a: float, t_grid: np.ndarray, rtol: float, atol: float,
+                    controls: dict | None = None):
     """CVODES on one segment of the schedule: the compiled ``flow`` when the model has one (else the SX
     right-hand side in the CasADi VM), Adams with functional iteration (the flight dynamics are not stiff
     at the step sizes these tolerances need; no Jacobians). Measured for a 20 s flight at rtol 1e-10:
     BDF on the SX right-hand side 4.7 s, Adams 3.5 s, Adams on the compiled flow well under a second; the
     end states agree to 1e-7."""
     comp = model.compiled_flow()  # the VM's SX flow for backend "sx" or without a compiler (compiled False)
+    names = model.control_names
+
+    def u_of(expr):
+        if len(names) == 1:
+            return expr
+        return ca.vertcat(*[expr if n == "tail_pitch" else float((controls or {}).get(n, 0.0)) for n in names])
+
     if comp.compiled:
         ts = ca.SX.sym("t")
         tail = ca.Function("tail_pitch", [ts], [sched.expr(ts, t_a)], ["t"], ["tail_pitch"])
         t, x, p = ca.MX.sym("t"), ca.MX.sym("x", model.nx), ca.MX.sym("p", len(model.param_names))
-        ode = comp.function(t, x, tail(t), p)[0]
+        ode = comp.function(t, x, u_of(tail(t)), p)[0]
     else:
         t, x, p = ca.SX.sym("t"), ca.SX.sym("x", model.nx), ca.SX.sym("p", len(model.param_names))
-        ode = model.rhs(t, x, sched.expr(t, t_a), p)
+        ode = model.rhs(t, x, u_of(sched.expr(t, t_a)), p)
     dae = {"x": x, "t": t, "p": p, "ode": ode}
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 1_000_000, "linear_multistep_method": "adams",
             "nonlinear_solver_iteration": "functional"}
@@ -289,7 +348,8 @@ def _cvodes_segment(model: Model, sched: TailSchedule, t_a: float, t_grid: np.nd
 
 
 def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | float, p=None, *, t0: float = 0.0,
-                    t_out=None, rtol: float = 1e-10, atol: float = 1e-10) -> SimulationResult:
+                    t_out=None, rtol: float = 1e-10, atol: float = 1e-10,
+                    controls: dict | None = None) -> SimulationResult:
     """Simulate with CVODES (adaptive Adams, functional iteration, on the compiled flow when there is one),
     splitting the horizon at the tail schedule's steps.
 
@@ -312,8 +372,11 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
         Model parameters (the model's defaults).
     t0 : float
         Start time [s] (the flapping phase).
+    controls : dict, optional
+        The model's other controls by name, held constant (zero when not given).
     """
     x0, p = _validate(model, x0, duration, p)
+    control_rows(model, np.zeros(1), controls)
     sched = tail if isinstance(tail, TailSchedule) else TailSchedule.constant(float(tail))
     t1 = t0 + duration
     if t_out is None:
@@ -330,7 +393,7 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
         for a, b in zip(edges[:-1], edges[1:]):
             inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
             grid = np.unique(np.concatenate([inside, [b]]))
-            integ = _cvodes_segment(model, sched, a, grid, rtol, atol)
+            integ = _cvodes_segment(model, sched, a, grid, rtol, atol, controls)
             sol = np.array(integ(x0=xa, p=p)["xf"]).T
             keep = np.isin(grid, inside)
             xs.append(sol[keep])
@@ -340,7 +403,8 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
     u = sched.value(t_out)
     res = SimulationResult(t=t_out, x=X, tail_pitch=u, p=p, param_names=model.param_names,
                            state_names=model.state_names, schedule=sched, method="cvodes", steps_per_period=None,
-                           wall_time_s=wall, info={"rtol": rtol, "atol": atol}, outputs=_outputs(model, t_out, X, u, p))
+                           wall_time_s=wall, info={"rtol": rtol, "atol": atol},
+                           outputs=_outputs(model, t_out, X, control_rows(model, u, controls), p))
     return res
 
 

@@ -142,11 +142,16 @@ class TrimProblem:
         p = model.default_p if p is None else np.asarray(p, dtype=float).ravel()
         if p.size != npar or not np.all(np.isfinite(p)):
             raise ValueError(f"p = {np.asarray(p).tolist()}; expected {npar} finite values {list(model.param_names)}")
+        i_tail = model.control_names.index("tail_pitch")
         if tail_pitch is None:
-            tail_pitch = guess.tail_pitch if guess is not None else float(model.default_u[0])
+            tail_pitch = guess.tail_pitch if guess is not None else float(model.default_u[i_tail])
         if not (isinstance(tail_pitch, (int, float, np.floating)) and math.isfinite(tail_pitch)):
             raise ValueError(f"tail_pitch = {tail_pitch!r}; expected a finite angle [rad]")
-        theta = np.concatenate([p, [float(tail_pitch)]])
+        u = np.array(model.default_u, dtype=float).ravel()
+        if guess is not None and len(guess.control_names) == u.size:
+            u = np.array(guess.u, dtype=float)
+        u[i_tail] = float(tail_pitch)
+        theta = np.concatenate([p, u])
         names = (*model.param_names, *model.control_names)
         if guess is not None:
             for n in self.free:
@@ -158,6 +163,9 @@ class TrimProblem:
             if not v.lower <= val <= v.upper:
                 raise ValueError(f"starting value of free {n} = {val!r}; expected within [{v.lower:g}, {v.upper:g}]")
         return theta
+
+    def _tail(self, theta) -> float:
+        return float(theta[len(self.model.param_names) + self.model.control_names.index("tail_pitch")])
 
     def _targets(self, target_values) -> dict:
         tv = np.asarray(target_values, dtype=float).ravel()
@@ -243,7 +251,7 @@ class TrimProblem:
                     # trim fails in seconds
                     res = solve_verified(self.cache, cold_guess(self.model, theta, speed, alpha, altitude),
                                          coarse=COARSE_MESH, fallback=k == 0 and guess is None, **kw)
-                    used = {"airspeed": speed, "alpha": alpha, "tail_pitch": float(theta[-1])}
+                    used = {"airspeed": speed, "alpha": alpha, "tail_pitch": self._tail(theta)}
                     if res.record.converged:
                         break
             result = self._result(res, targets, used)
@@ -269,7 +277,7 @@ class TrimProblem:
             r = solve_verified(self.cache, cold_guess(self.model, theta, speed, alpha, altitude), **coarse_kw)
             if not r.record.converged or not _inside(self.cache, r.solution):
                 continue
-            cand = self._result(r, targets, {"airspeed": speed, "alpha": alpha, "tail_pitch": float(theta[-1])})
+            cand = self._result(r, targets, {"airspeed": speed, "alpha": alpha, "tail_pitch": self._tail(theta)})
             if any(_same_trim(cand, f) for f in found):
                 continue
             fine = solve_verified(self.cache, self._warm_guess(cand, cand.orbit.p, altitude), **kw)

@@ -8,9 +8,11 @@ import math
 import numpy as np
 
 from ..periodic.bvp import NodeGuess
+from ..vehicle.dynamics import build_model
+from ..vehicle.dynamics6 import embed_planar
 from .simulate import rk4_horizon_function, simulate
 
-__all__ = ["START_SPEED_FACTORS", "cold_starts", "cold_guess"]
+__all__ = ["START_SPEED_FACTORS", "cold_starts", "cold_guess", "planar_twin"]
 
 #: start speeds of the cold starts, as multiples of the vehicle's reference speed
 START_SPEED_FACTORS = (1.0, 0.8, 1.35, 0.65, 1.7, 0.5, 2.2)
@@ -47,9 +49,29 @@ def cold_starts(model, speed: float | None = None, alpha: float | None = None) -
     return out
 
 
+def planar_twin(model):
+    """The longitudinal model of a 6-DOF model's vehicle (same strips, schedule and backend), built once per model.
+
+    Symmetric flight of the 6-DOF model is the longitudinal model's flight with the lateral states zero (a
+    test), so the longitudinal model's simulation is the 6-DOF cold start.
+
+    Parameters
+    ----------
+    model : Model6
+        The 6-DOF model.
+    """
+    if "planar_twin" not in model.cache:
+        o = model.options
+        model.cache["planar_twin"] = build_model(model.vehicle, strips=o.get("strips"), schedule=model.schedule,
+                                                 backend=o.get("backend", "compiled"),
+                                                 background_compile=o.get("background_compile"))
+    return model.cache["planar_twin"]
+
+
 def cold_guess(model, theta: np.ndarray, speed: float, alpha: float, altitude: float) -> NodeGuess:
     """One period of RK4 flight from level flight (the second of two, so that the flapping-locked
-    oscillation has settled), moved back to the start position.
+    oscillation has settled), moved back to the start position. For a 6-DOF model: the longitudinal model's
+    flight (:func:`planar_twin`) with the lateral states zero.
 
     Parameters
     ----------
@@ -66,6 +88,11 @@ def cold_guess(model, theta: np.ndarray, speed: float, alpha: float, altitude: f
     """
     npar = len(model.param_names)
     p, u = theta[:npar], theta[npar:]
+    if model.dof == 6:
+        twin = planar_twin(model)
+        tail = u[model.control_names.index("tail_pitch")]
+        g = cold_guess(twin, np.concatenate([p, [tail]]), speed, alpha, altitude)
+        return NodeGuess(s=g.s, X=embed_planar(g.X, model), p=theta, period=g.period)
     x0 = model.start_state(airspeed=speed, alpha=alpha, altitude=altitude)
     T = model.period_of(p)
     n = 64

@@ -85,12 +85,22 @@ def _parse_steps(items: list[str]) -> tuple[tuple[float, float], ...]:
     return tuple(steps)
 
 
+def _lateral_controls(args) -> dict:
+    """The lateral controls of ``simulate`` [rad] (the rudder only when set: a vehicle without a fin has none)."""
+    out = {"flap_differential": math.radians(args.flap_differential_deg)}
+    if args.rudder_deg:
+        out["rudder"] = math.radians(args.rudder_deg)
+    return out
+
+
 def _cmd_simulate(args) -> int:
     ctx = context_of(args)
     summary, data = simulate_flight(ctx, tail_pitch=math.radians(args.tail_pitch_deg), duration=args.duration,
                                     airspeed=args.speed, alpha=math.radians(args.alpha_deg), altitude=args.altitude,
                                     tail_steps=_parse_steps(args.tail_step), method=args.method,
-                                    steps_per_period=args.steps_per_period)
+                                    steps_per_period=args.steps_per_period, roll=math.radians(args.roll_deg),
+                                    sideslip=math.radians(args.sideslip_deg),
+                                    controls=_lateral_controls(args))
     emit(args, summary, data)
     alt = data["altitude_m"]
     if not all(math.isfinite(a) for a in (alt[-1], alt[0])):

@@ -27,7 +27,8 @@ LIMITS = {
     "tail_pitch_deg": (-60.0, 60.0, "deg"), "alpha_deg": (-45.0, 45.0, "deg"), "amplitude_deg": (0.0, 89.0, "deg"),
     "twist_deg": (0.0, 89.0, "deg"), "phase_deg": (-720.0, 720.0, "deg"), "axis_angle_deg": (-90.0, 90.0, "deg"),
     "incidence_deg": (-30.0, 30.0, "deg"), "from_deg": (-90.0, 90.0, "deg"), "to_deg": (-90.0, 90.0, "deg"),
-    "jobs": (1, 64, ""),
+    "jobs": (1, 64, ""), "rudder_deg": (-60.0, 60.0, "deg"), "flap_differential_deg": (-45.0, 45.0, "deg"),
+    "roll_deg": (-80.0, 80.0, "deg"), "sideslip_deg": (-45.0, 45.0, "deg"),
 }
 #: the largest sweep grid (points)
 MAX_SWEEP_POINTS = 1_000_000
@@ -96,7 +97,8 @@ def scenario_of(args):
 def context_of(args, scen=None):
     """The study context of the flags: output folder, scenario, progress; the summary goes to stderr with --json."""
     return StudyContext(scen or scenario_of(args), args.out, stream=sys.stderr if getattr(args, "json", False)
-                        else sys.stdout, progress=not getattr(args, "no_progress", False))
+                        else sys.stdout, progress=not getattr(args, "no_progress", False),
+                        dof=getattr(args, "dof", 3))
 
 
 def emit(args, summary: str, data) -> None:

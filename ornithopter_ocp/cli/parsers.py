@@ -44,6 +44,12 @@ def _mesh(p):
                    help="right-hand side compiled to C (cached) or run by the CasADi virtual machine")
 
 
+def _dof(p):
+    p.add_argument("--dof", type=int, choices=[3, 6], default=3,
+                   help="degrees of freedom: 3, longitudinal (x_E, z_E, theta); 6, the full vehicle with per-side "
+                        "wings, fin and rudder (lateral modes)")
+
+
 def _wing(sub, fmt):
     w = sub.add_parser("wing", help="cycle-mean wing loads in a frozen free stream", formatter_class=fmt,
                        description="Cycle-mean lift, thrust, input power and separated fraction of the two wings in a "
@@ -98,17 +104,28 @@ def _flight(sub, fmt):
     sm.add_argument("--altitude", type=float, default=10.5, help="initial altitude [m]")
     sm.add_argument("--method", choices=["rk4", "cvodes"], default="rk4", help="integrator")
     sm.add_argument("--steps-per-period", type=int, default=64, help="RK4 steps per wingbeat (8 to 4096)")
+    _dof(sm)
+    sm.add_argument("--roll-deg", type=float, default=0.0, help="initial bank angle, right wing down + [deg] "
+                    "(--dof 6)")
+    sm.add_argument("--sideslip-deg", type=float, default=0.0, help="initial sideslip, air from the right + [deg] "
+                    "(--dof 6)")
+    sm.add_argument("--rudder-deg", type=float, default=0.0, help="rudder, trailing edge left + [deg] (--dof 6, "
+                    "a vehicle with a [fin])")
+    sm.add_argument("--flap-differential-deg", type=float, default=0.0,
+                    help="flapping amplitude left minus right [deg] (--dof 6)")
 
 
 def _trims(sub, fmt):
     for name, helptext in (("trim", "periodic-orbit trim (paper case or level cruise)"),
-                           ("modes", "Floquet modes of the trimmed orbit (phugoid, short period)"),
+                           ("modes", "Floquet modes of the trimmed orbit (phugoid, short period; with --dof 6 also "
+                                     "roll subsidence, Dutch roll, spiral)"),
                            ("trim-curve", "level-flight trim continued over mean airspeed"),
                            ("calibrate", "reproduce the calibration (twist phase and body mass-centre x)")):
         tp = sub.add_parser(name, help=helptext, formatter_class=fmt, description=helptext[0].upper() + helptext[1:] + ".")
         _common(tp, scenario=True, json_flag=name in ("trim", "modes", "calibrate"))
         _mesh(tp)
         if name in ("trim", "modes"):
+            _dof(tp)
             tp.add_argument("--case", choices=["paper", "level"], default="paper",
                             help="paper: free tail pitch, level flight from the paper's start; level: free tail pitch "
                                  "and frequency at --speed")

@@ -11,7 +11,7 @@ from ..analysis.trim import TRIM_MESH, TrimProblem, trim, trim_advice
 from ..control.maneuver import replay
 from ..control.planner.planner import PlanError, PlannerSettings, plan_altitude_change
 from ..periodic.collocation import Mesh
-from ..plotting import plot_levelup, plot_mode_shapes, plot_multipliers
+from ..plotting import plot_lateral_modes, plot_levelup, plot_mode_shapes, plot_multipliers
 from ..study.io import check_output_folder
 from ..study.reproduce import reproduce
 from ..study.stages_branches import branch_stage
@@ -44,6 +44,11 @@ def _trim_for(args, ctx):
     return level_trim(model, scen, speed=args.speed, problem=prob, raise_on_failure=False)
 
 
+def _dof_suffix(ctx) -> str:
+    """File-name suffix of a six-degree-of-freedom result (the longitudinal files keep their names)."""
+    return "_6dof" if ctx.dof == 6 else ""
+
+
 def _default_mesh():
     return TRIM_MESH
 
@@ -58,7 +63,8 @@ def _cmd_trim(args) -> int:
     r = _trim_for(args, ctx)
     data = r.to_json()
     data["case"] = args.case
-    ctx.write_json(f"trim_{args.case}.json", data)
+    data["dof"] = ctx.dof
+    ctx.write_json(f"trim_{args.case}{_dof_suffix(ctx)}.json", data)
     lines = [trim_line(f"trim {args.case}", r)] + [
         f"  another trim: {o.means['airspeed']:.3f} m/s at tail pitch {math.degrees(o.tail_pitch):.3f} deg"
         for o in r.other_trims] + [f"  note: {n}" for n in r.notes]
@@ -75,14 +81,19 @@ def _cmd_modes(args) -> int:
     res = floquet(ctx.model, r, verify=not args.fast, continuation_steps=steps)
     data = res.to_json()
     data["case"] = args.case
+    data["dof"] = ctx.dof
     data["comparison"] = compare_with_paper(res, ctx.scenario, ctx.vehicle.air.gravity)
-    ctx.write_json("modes.json", data)
+    sfx = _dof_suffix(ctx)
+    ctx.write_json(f"modes{sfx}.json", data)
 
-    ctx.save_figure(plot_multipliers(res), "modes_multipliers.png")
-    ctx.save_figure(plot_mode_shapes(res), "modes_shapes.png")
-    lines = [f"modes ({args.case} trim, {r.means['airspeed']:.3f} m/s): {res.record.describe()}"]
+    ctx.save_figure(plot_multipliers(res), f"modes{sfx}_multipliers.png")
+    ctx.save_figure(plot_mode_shapes(res), f"modes{sfx}_shapes.png")
+    if ctx.dof == 6:
+        ctx.save_figure(plot_lateral_modes(res), "modes_lateral_shapes.png")
+    lines = [f"modes ({args.case} trim, {ctx.dof} DOF, {r.means['airspeed']:.3f} m/s): {res.record.describe()}"]
     for m in res.modes:
-        lines.append(f"  {m.label}: |mu| {abs(m.multiplier):.6f}, period {m.period_s:.3f} s (energy share "
+        lines.append(f"  {m.label}{' (' + m.plane + ')' if m.plane else ''}: |mu| {abs(m.multiplier):.6f}, "
+                     f"period {m.period_s:.3f} s (energy share "
                      f"{m.branch_energy_share:.2f}{', AMBIGUOUS: candidates ' + str([round(v, 4) for v in m.candidate_periods_s]) if m.branch_ambiguous else ''}), "
                      f"damping ratio {m.damping_ratio:.3f}")
     emit(args, "\n".join(lines), data)

@@ -35,7 +35,7 @@ from ..vehicle.dynamics import PARAM_NAMES, PARAM_UNITS, Model, build_model, des
 from ..vehicle.equations import flight_functions
 from ..vehicle.file import Vehicle, vehicle_from_dict
 from ..vehicle.kinematics import SINUSOID
-from ..vehicle.schema import LIMIT_KEYS, LIMITED_KEYS, SCHEMA, ConfigError
+from ..vehicle.schema import LIMIT_KEYS, LIMITED_KEYS, OPTIONAL_KEYS, OPTIONAL_SECTIONS, SCHEMA, ConfigError
 
 __all__ = ["DesignKey", "design_key", "design_keys", "valid_design_keys", "build_design_model", "design_p",
            "design_vehicle", "check_key_value", "PARAMETER_KEYS", "GEOMETRY_KEYS"]
@@ -110,9 +110,10 @@ class DesignKey:
 
 
 def valid_design_keys() -> list[str]:
-    """Every vehicle-file key a design study may vary (the file's number keys but the total mass)."""
+    """Every vehicle-file key a design study may vary (the file's number keys but the total mass and the
+    six-degree-of-freedom keys, which the longitudinal model does not read)."""
     return [f"{s}.{k}" for s, keys in SCHEMA.items() for k, (typ, _c, _p) in keys.items()
-            if typ is float and s != "vehicle"]
+            if typ is float and s not in ("vehicle", *OPTIONAL_SECTIONS) and k not in OPTIONAL_KEYS.get(s, ())]
 
 
 def design_key(key: str) -> DesignKey:

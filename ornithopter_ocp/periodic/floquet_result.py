@@ -61,6 +61,9 @@ class Mode:
         Growth per period measured in a nonlinear flight (``verify``).
     simulated_amplitude : tuple or None
         The perturbation's amplitude at each period of that flight.
+    plane : str
+        The motion the mode lives in, when the model splits its states into planes (a vehicle's
+        ``longitudinal`` / ``lateral``), else empty.
     """
 
     label: str
@@ -79,6 +82,7 @@ class Mode:
     continuation_branch: int | None = None
     growth_per_period_simulated: float | None = None
     simulated_amplitude: tuple | None = None
+    plane: str = ""
 
     @property
     def shape_vector(self) -> np.ndarray:
@@ -89,7 +93,7 @@ class Mode:
         """Public JSON."""
         fin = lambda v: v if v is not None and math.isfinite(v) else None  # noqa: E731
         return {
-            "label": self.label, "label_reason": self.label_reason,
+            "label": self.label, "label_reason": self.label_reason, "plane": self.plane,
             "multiplier": [self.multiplier.real, self.multiplier.imag], "abs_multiplier": abs(self.multiplier),
             "arg_multiplier_rad": cmath.phase(self.multiplier),
             "exponent": [self.exponent.real, self.exponent.imag], "branch": self.branch,
@@ -124,7 +128,8 @@ class Mode:
                    candidate_periods_s=tuple(inf(v) for v in d["candidate_periods_s"]),
                    continuation_branch=d.get("continuation_branch"),
                    growth_per_period_simulated=d.get("growth_per_period_simulated"),
-                   simulated_amplitude=tuple(d["simulated_amplitude"]) if d.get("simulated_amplitude") else None)
+                   simulated_amplitude=tuple(d["simulated_amplitude"]) if d.get("simulated_amplitude") else None,
+                   plane=d.get("plane", ""))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -233,6 +238,7 @@ class FloquetResult(Result):
             "method_agreement": self.method_agreement, "multiplier_agreement": self.multiplier_agreement,
             "mesh_change": self.mesh_change, "liouville_error": self._check_value("liouville"),
             "trim": trim, "modes": [m.to_json() for m in self.modes],
+            "checks": [c.to_json() for c in self.record.checks],
             "averaged_model_eigenvalues": [[complex(v).real, complex(v).imag] for v in self.averaged_eigenvalues],
             "continuation": self.continuation, "timings_s": dict(self.timings),
             **{k: v for k, v in self.extras.items() if k not in ("continuation", "averaged_eigenvalues")},
@@ -272,6 +278,6 @@ class FloquetResult(Result):
 
 
 #: keys of :meth:`FloquetResult.to_json` that are not extras
-_FLOQUET_KEYS = ("type", "schema_version", "status", "message", "success", "record", "multipliers", "trivial_multipliers", "max_abs_multiplier", "monodromy",
+_FLOQUET_KEYS = ("type", "schema_version", "status", "message", "success", "record", "checks", "multipliers", "trivial_multipliers", "max_abs_multiplier", "monodromy",
                  "monodromy_sensitivity", "method_agreement", "multiplier_agreement", "mesh_change", "liouville_error",
                  "trim", "modes", "averaged_model_eigenvalues", "continuation", "timings_s")

@@ -49,17 +49,18 @@ def plot_trajectory(result, axes=None, *, label: str | None = None, glyph_every_
         fig, axes = _layout()
     fig = axes[0].figure
     t, x = result.t, result.x
+    ix, ith = list(result.state_names).index("x_E"), list(result.state_names).index("theta")
     alt = result.outputs["altitude"]
-    line, = axes[0].plot(x[:, 0], alt, lw=1, label=label)
+    line, = axes[0].plot(x[:, ix], alt, lw=1, label=label)
     step = max(1, int(round(glyph_every_s / max(t[1] - t[0], 1e-12))))
-    xs, hs = x[::step, 0], alt[::step]
-    axes[0].quiver(xs, hs, np.cos(x[::step, 2]), np.sin(x[::step, 2]), color=line.get_color(), angles="uv",
+    xs, hs = x[::step, ix], alt[::step]
+    axes[0].quiver(xs, hs, np.cos(x[::step, ith]), np.sin(x[::step, ith]), color=line.get_color(), angles="uv",
                    scale=40, width=0.002, headwidth=0, headlength=0, headaxislength=0, pivot="middle")
     axes[0].set_xlabel("x_E [m]")
     axes[0].set_ylabel("altitude [m]")
     axes[0].grid(alpha=0.3)
     for ax, y, name in ((axes[1], alt, "altitude [m]"), (axes[2], result.outputs["airspeed"], "airspeed [m/s]"),
-                        (axes[3], np.degrees(x[:, 2]), "pitch attitude [deg]")):
+                        (axes[3], np.degrees(x[:, ith]), "pitch attitude [deg]")):
         ax.plot(t, y, lw=0.8, color=line.get_color(), label=label)
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)

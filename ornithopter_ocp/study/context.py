@@ -61,13 +61,17 @@ class StudyContext:
         Show progress bars.
     """
 
-    def __init__(self, scenario: Scenario, out: str | Path, *, stream=None, progress: bool = True):
+    def __init__(self, scenario: Scenario, out: str | Path, *, stream=None, progress: bool = True, dof: int = 3):
+        if isinstance(dof, bool) or dof not in (3, 6):
+            raise ValueError(f"dof = {dof!r}; expected 3 or 6")
+        self.dof = dof
         self.scenario = scenario
         self.out = Path(out)
         self.stream = stream or sys.stdout
         self.progress = progress
         self.vehicle = scenario.vehicle()
         self._model = None
+        self._model6 = None
         self.values: dict[str, Any] = {}
         self.log = RunLog(self.out)
         self.loaders: dict[str, Callable] = {}
@@ -75,10 +79,19 @@ class StudyContext:
 
     @property
     def model(self):
-        """The vehicle's model (built once)."""
+        """The vehicle's model (built once; in six degrees of freedom when the context's ``dof`` is 6)."""
         if self._model is None:
-            self._model = build_model(self.vehicle)
+            self._model = build_model(self.vehicle, dof=self.dof)
         return self._model
+
+    @property
+    def model6(self):
+        """The vehicle's six-degree-of-freedom model (built once)."""
+        if self.dof == 6:
+            return self.model
+        if self._model6 is None:
+            self._model6 = build_model(self.vehicle, dof=6)
+        return self._model6
 
     def say(self, msg: str) -> None:
         """A progress line."""

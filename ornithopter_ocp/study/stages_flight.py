@@ -8,7 +8,7 @@ from ..analysis.simulate import simulate, simulate_cvodes
 from ..control.maneuver import replay
 from ..control.planner.planner import PlanError, plan_altitude_change
 from ..core.io import read_json, write_csv
-from ..plotting import plot_levelup, plot_trajectory
+from ..plotting import plot_levelup, plot_lateral_flight, plot_trajectory
 from ..vehicle.tail_schedule import TailSchedule
 from .context import Stage, StageResult, StudyContext
 from .io import file_sha256
@@ -17,10 +17,30 @@ __all__ = ["SIMULATE", "LEVELUP", "simulate_flight"]
 
 
 def simulate_flight(ctx: StudyContext, *, tail_pitch: float, duration: float, airspeed: float, alpha: float,
-                    altitude: float, tail_steps=(), method: str = "rk4", steps_per_period: int = 64, name="simulation"):
-    """Fly from level flight (SI inputs); writes ``<name>.json``, ``.csv``, ``.png``; returns (summary, data)."""
+                    altitude: float, tail_steps=(), method: str = "rk4", steps_per_period: int = 64, name="simulation",
+                    roll: float = 0.0, sideslip: float = 0.0, controls: dict | None = None):
+    """Fly from level flight (SI inputs); writes ``<name>.json``, ``.csv``, ``.png``; returns (summary, data).
+
+    In six degrees of freedom (``ctx.dof == 6``) the start may be banked by ``roll`` and sideslipping by
+    ``sideslip`` [rad], and ``controls`` holds the lateral controls (``rudder``, ``flap_differential`` [rad]).
+    """
+    lateral = {"--roll-deg": roll, "--sideslip-deg": sideslip, **{f"--{k.replace('_', '-')}-deg": v
+                                                                   for k, v in (controls or {}).items()}}
+    if ctx.dof != 6 and any(v != 0.0 for v in lateral.values()):
+        bad = [k for k, v in lateral.items() if v != 0.0]
+        raise ValueError(f"{', '.join(bad)} need the six-degree-of-freedom model; expected --dof 6")
+    if ctx.dof == 6 and "rudder" in (controls or {}) and ctx.vehicle.fin is None and controls["rudder"] != 0.0:
+        raise ValueError(f"--rudder-deg {math.degrees(controls['rudder']):g} for a vehicle without a [fin] section "
+                         f"({ctx.vehicle.source}); expected 0 or a vehicle file with a fin")
+    controls = {k: v for k, v in (controls or {}).items() if v != 0.0}
     model = ctx.model
     x0 = model.start_state(airspeed=airspeed, alpha=alpha, altitude=altitude)
+    if ctx.dof == 6:
+        d = model.description
+        x0[d.index("states", "phi")] = roll
+        for n in ("u", "w"):
+            x0[d.index("states", n)] *= math.cos(sideslip)
+        x0[d.index("states", "v")] = airspeed * math.sin(sideslip)
     if tail_steps:
         times, vals = zip(*tail_steps)
         sched = TailSchedule.steps(tail_pitch, times, vals)
@@ -30,18 +50,24 @@ def simulate_flight(ctx: StudyContext, *, tail_pitch: float, duration: float, ai
         sched = TailSchedule.constant(tail_pitch)
         label = f"tail pitch {math.degrees(tail_pitch):g} deg"
     if method == "rk4":
-        res = simulate(model, x0, duration, sched, None, steps_per_period=steps_per_period)
+        res = simulate(model, x0, duration, sched, None, steps_per_period=steps_per_period, controls=controls)
     else:
-        res = simulate_cvodes(model, x0, duration, sched, None)
+        res = simulate_cvodes(model, x0, duration, sched, None, controls=controls)
     data = res.to_json()
     ctx.write_json(f"{name}.json", data)
     write_csv(ctx.out / f"{name}.csv", res.CSV_COLUMNS, res.csv_rows())
     ctx.files[f"{name}.csv"] = file_sha256(ctx.out / f"{name}.csv")
     ctx.save_figure(plot_trajectory(res, label=label), f"{name}.png")
+    if ctx.dof == 6:
+        ctx.save_figure(plot_lateral_flight(res), f"{name}_lateral.png")
     alt = res.outputs["altitude"]
     summary = (f"{name} ({res.method}, {duration:g} s) -> {ctx.out}: altitude {alt[0]:.2f} -> {alt[-1]:.2f} m "
                f"(min {alt.min():.2f}, max {alt.max():.2f}), airspeed {res.outputs['airspeed'][-1]:.2f} m/s, pitch "
-               f"{math.degrees(res.x[-1, 2]):.1f} deg at the end")
+               f"{math.degrees(res.x[-1, model.state_names.index('theta')]):.1f} deg at the end")
+    if ctx.dof == 6:
+        ix = model.state_names.index
+        summary += (f"; bank {math.degrees(res.x[-1, ix('phi')]):.1f} deg, heading {math.degrees(res.x[-1, ix('psi')]):.1f} "
+                    f"deg, sideslip {math.degrees(res.outputs['sideslip'][-1]):.2f} deg")
     ctx.log.add(name, {"wall_time_s": res.wall_time_s})
     return summary, data
 

@@ -18,13 +18,15 @@ from typing import Any
 
 from ..core.io import atomic_write_text
 from .schema import (
-    DEFAULT_LIMITS, LIMIT_KEYS, LIMITED_KEYS, SCHEMA, ConfigError, expectation, parse_limits, validate_value)
-from .types import AeroSettings, Air, Body, Flapping, Limits, Tail, Vehicle, Wing
+    DEFAULT_LIMITS, LIMIT_KEYS, LIMITED_KEYS, OPTIONAL_KEYS, OPTIONAL_SECTIONS, SCHEMA, ConfigError, expectation,
+    parse_limits, validate_value)
+from .types import AeroSettings, Air, Body, Fin, Flapping, Limits, Tail, Vehicle, Wing
 
 __all__ = [
     "ConfigError",
     "Wing",
     "Tail",
+    "Fin",
     "Body",
     "Air",
     "AeroSettings",
@@ -84,6 +86,8 @@ def _limit_bounds(values: dict, file_bounds: dict) -> dict[str, tuple[float, flo
 def _read_sections(data: dict[str, Any], source: str, plausible: dict) -> dict[str, dict[str, Any]]:
     values: dict[str, dict[str, Any]] = {}
     for section, keys in SCHEMA.items():
+        if section not in data and section in OPTIONAL_SECTIONS:
+            continue
         if section not in data:
             raise ConfigError(f"{source}: missing section [{section}]")
         table = data[section]
@@ -96,6 +100,8 @@ def _read_sections(data: dict[str, Any], source: str, plausible: dict) -> dict[s
                 )
         out = {}
         for key, (typ, check, plaus) in keys.items():
+            if key not in table and key in OPTIONAL_KEYS.get(section, ()):
+                continue
             if key not in table:
                 raise ConfigError(f"{source}: missing key '{section}.{key}'; expected {expectation(check)}")
             name = f"{section}.{key}"
@@ -141,7 +147,8 @@ def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle
     values = {section: {_field_name(k): (math.radians(v) if k.endswith("_deg") else v) for k, v in table.items()}
               for section, table in raw.items()}
     sections = {name: cls(**values[name]) for name, cls in _SECTION_CLASSES.items()}
-    vehicle = Vehicle(**sections, limits=Limits(_limit_bounds(values, file_bounds)), source=source)
+    fin = Fin(**values["fin"]) if "fin" in values else None
+    vehicle = Vehicle(**sections, limits=Limits(_limit_bounds(values, file_bounds)), fin=fin, source=source)
     total = values["vehicle"]["total_mass"]
     if abs(vehicle.mass - total) > 1e-9 * max(1.0, total):
         raise ConfigError(

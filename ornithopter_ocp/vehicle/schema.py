@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-__all__ = ["ConfigError", "SCHEMA", "LIMIT_KEYS", "DEFAULT_LIMITS", "validate_value", "parse_limits",
+__all__ = ["ConfigError", "SCHEMA", "OPTIONAL_KEYS", "OPTIONAL_SECTIONS", "LIMIT_KEYS", "DEFAULT_LIMITS", "validate_value", "parse_limits",
            "expectation", "LIMITED_KEYS"]
 
 
@@ -51,6 +51,17 @@ SCHEMA: dict[str, dict[str, tuple[type, Any, tuple[float, float] | None]]] = {
         "mass_centre_z_m": (float, "finite", (-1.0, 1.0)),
         "drag_area_m2": (float, "nonneg", (0.0, 10.0)),
         "drag_coefficient": (float, "nonneg", (0.0, 5.0)),
+        "roll_radius_of_gyration_m": (float, "positive", (1e-4, 2.0)),
+        "yaw_radius_of_gyration_m": (float, "positive", (1e-3, 2.0)),
+    },
+    "fin": {
+        "height_m": (float, "positive", (0.002, 3.0)),
+        "chord_m": (float, "positive", (0.002, 2.0)),
+        "quarter_chord_x_m": (float, "finite", (-3.0, 1.0)),
+        "centre_z_m": (float, "finite", (-1.0, 1.0)),
+        "aspect_ratio_factor": (float, "positive", (0.5, 3.0)),
+        "sidewash_gradient": (float, ("range", -1.0, 1.0), None),
+        "rudder_effectiveness": (float, ("range", 0.0, 1.0), None),
     },
     "air": {
         "density_kg_m3": (float, "positive", (0.01, 2.0)),
@@ -77,6 +88,11 @@ SCHEMA: dict[str, dict[str, tuple[type, Any, tuple[float, float] | None]]] = {
     },
 }
 
+#: sections a vehicle file may leave out (the vehicle then has no such part)
+OPTIONAL_SECTIONS = ("fin",)
+#: keys a section may leave out (the model then derives them; see the dataclass)
+OPTIONAL_KEYS = {"body": ("roll_radius_of_gyration_m", "yaw_radius_of_gyration_m")}
+
 #: [limits] keys that bound the model's parameters/controls: key -> (model name, degrees?)
 LIMIT_KEYS = {
     "frequency_hz": ("frequency", False),
@@ -86,6 +102,8 @@ LIMIT_KEYS = {
     "incidence_deg": ("incidence", True),
     "mass_centre_x_m": ("mass_centre_x", False),
     "tail_pitch_deg": ("tail_pitch", True),
+    "rudder_deg": ("rudder", True),
+    "flap_differential_deg": ("flap_differential", True),
 }
 #: vehicle-file keys whose stored value must lie within a [limits] bound
 LIMITED_KEYS = {
@@ -103,6 +121,8 @@ DEFAULT_LIMITS = {
     "twist_phase_deg": (0.0, 720.0),
     "incidence_deg": (-30.0, 30.0),
     "tail_pitch_deg": (-35.0, 35.0),
+    "rudder_deg": (-30.0, 30.0),
+    "flap_differential_deg": (-20.0, 20.0),
 }
 
 _EXPECT = {

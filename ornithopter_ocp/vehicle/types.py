@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
-__all__ = ["Wing", "Tail", "Body", "Air", "AeroSettings", "Flapping", "Limits", "Vehicle"]
+__all__ = ["Wing", "Tail", "Fin", "Body", "Air", "AeroSettings", "Flapping", "Limits", "Vehicle"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -62,16 +62,55 @@ class Tail:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Fin:
+    """Vertical fin with a rudder, a flat plate above (or below) the tail (SI units, radians).
+
+    Its mass is counted in the tail's and its drag at zero sideslip in the body's, so in symmetric flight it
+    adds nothing (the longitudinal model has no fin).
+    """
+
+    height: float  #: span of the plate, root to tip [m]
+    chord: float  #: [m]
+    quarter_chord_x: float  #: body x of the quarter chord [m]
+    centre_z: float  #: body z of the plate's mid-height (negative above the hinge line) [m]
+    aspect_ratio_factor: float  #: effective / geometric aspect ratio (end plate of the tail and boom) [-]
+    sidewash_gradient: float  #: d(sigma)/d(beta) at the fin [-]
+    rudder_effectiveness: float  #: d(alpha_fin)/d(rudder) [-]
+
+    @property
+    def area(self) -> float:
+        """Planform area [m^2]."""
+        return self.height * self.chord
+
+    @property
+    def aspect_ratio(self) -> float:
+        """Effective aspect ratio: the factor times height^2 / area [-]."""
+        return self.aspect_ratio_factor * self.height / self.chord
+
+
+@dataclass(frozen=True, kw_only=True)
 class Body:
     """Fuselage, motor and battery as one rigid mass with a drag area (SI units)."""
 
     length: float  #: [m]
     mass: float  #: [kg]
-    radius_of_gyration: float  #: about its own mass centre [m]
+    radius_of_gyration: float  #: about its own mass centre, pitch (y) axis [m]
     mass_centre_x: float  #: body x of the mass centre [m] (calibration parameter)
     mass_centre_z: float  #: body z of the mass centre [m] (positive below the hinge)
     drag_area: float  #: reference area of the drag coefficient [m^2]
     drag_coefficient: float  #: [-]
+    roll_radius_of_gyration: float | None = None  #: about its own mass centre, x axis [m] (None: a quarter of pitch)
+    yaw_radius_of_gyration: float | None = None  #: about its own mass centre, z axis [m] (None: the pitch one)
+
+    @property
+    def roll_gyration(self) -> float:
+        """Roll radius of gyration [m] (the file's, else 0.4 of the pitch radius: a slender fuselage)."""
+        return 0.4 * self.radius_of_gyration if self.roll_radius_of_gyration is None else self.roll_radius_of_gyration
+
+    @property
+    def yaw_gyration(self) -> float:
+        """Yaw radius of gyration [m] (the file's, else the pitch radius: an axisymmetric fuselage)."""
+        return self.radius_of_gyration if self.yaw_radius_of_gyration is None else self.yaw_radius_of_gyration
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -144,6 +183,8 @@ class Vehicle:
         Default kinematics.
     limits : Limits
         Bounds of the tail pitch and the parameters.
+    fin : Fin or None
+        The vertical fin and rudder (six degrees of freedom only); None: no fin.
     source : str
         Where the vehicle was read from.
     """
@@ -155,6 +196,7 @@ class Vehicle:
     aero: AeroSettings
     flapping: Flapping
     limits: Limits = field(default_factory=Limits)
+    fin: Fin | None = None
     source: str = field(default="<memory>", compare=False)
 
     @property

@@ -15,8 +15,11 @@ partial time derivative at a frozen flight state, so no algebraic loop through b
 ``tanh`` of the stall margin (C-infinity), with an optional dynamic-stall delay; the separated
 normal force comes from the shipped flat-plate table via a cubic B-spline.
 
-Geometry of the right wing in body axes (x forward, y right, z down); the left wing mirrors it,
-so the two wings' x and z forces and pitching moments add and their y forces cancel.
+Geometry of the right wing in body axes (x forward, y right, z down). The longitudinal model mirrors it
+(the two wings' x and z forces and pitching moments add and their y forces cancel). The six-degree-of-freedom
+model gives each wing its own state: :func:`wing_side_loads` evaluates the right wing in the full body motion
+(u, v, w, p, q, r) and the left wing as the right wing of the mirrored motion (u, -v, w, -p, q, -r), its loads
+mirrored back. A strip's spanwise velocity does not enter its section loads (independence principle).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from ..kinematics import SINUSOID, FlappingSchedule, twist
 from .common import Strips, friction_coefficient, jones_lag, smooth_abs, strips_of
 from .tables import normal_force_interpolant
 
-__all__ = ["extended_wing_loads", "extended_wing_function", "cycle_mean_angle", "EXTENDED_INPUTS",
+__all__ = ["extended_wing_loads", "extended_wing_function", "wing_side_loads", "SYMMETRIC", "cycle_mean_angle", "EXTENDED_INPUTS",
            "EXTENDED_OUTPUTS", "MEAN_SAMPLES", "MEAN_STATIONS"]
 
 _SPEED_EPS = 1e-3  # [m/s] keeps airspeeds smooth and non-zero
@@ -49,8 +52,29 @@ def _cross_y(r, f):
     return r[2] * f[0] - r[0] * f[2]
 
 
+def _cross(r, f):
+    return (r[1] * f[2] - r[2] * f[1], r[2] * f[0] - r[0] * f[2], r[0] * f[1] - r[1] * f[0])
+
+
+#: the lateral motion (v [m/s], p [rad/s], r [rad/s]) of symmetric flight
+SYMMETRIC = (0.0, 0.0, 0.0)
+
+
+def _point_velocity(u, w, q, lateral, r, r_rel_dot):
+    """Velocity through the air of a point at r (body axes) moving at r_rel_dot relative to the body:
+    ``v + omega x r + r_rel_dot`` with v = (u, v, w), omega = (p, q, r); the lateral terms are left out in
+    symmetric flight (so that the longitudinal expressions stay as they are)."""
+    vel = [u + q * r[2] + r_rel_dot[0], r_rel_dot[1], w - q * r[0] + r_rel_dot[2]]
+    if lateral is not SYMMETRIC:
+        v, p, rr = lateral
+        vel[0] = vel[0] - rr * r[1]
+        vel[1] = vel[1] + v + rr * r[0] - p * r[2]
+        vel[2] = vel[2] + p * r[1]
+    return tuple(vel)
+
+
 def _three_quarter_chord_angle(vehicle: Vehicle, schedule: FlappingSchedule, t, s, u, w, q, frequency, amplitude,
-                               twist_amplitude, twist_phase, incidence):
+                               twist_amplitude, twist_phase, incidence, lateral=SYMMETRIC):
     """Relative angle at the 3/4-chord point of the section at span s and time t (scalars)."""
     c, semispan = vehicle.wing.chord, vehicle.wing.semispan
     x_root = vehicle.wing.root_x
@@ -62,24 +86,27 @@ def _three_quarter_chord_angle(vehicle: Vehicle, schedule: FlappingSchedule, t, 
     xc = 0.75
     r = (x_root - xc * c * cb, s * cphi - xc * c * sphi * sb, s * sphi + xc * c * cphi * sb)
     rd = tuple(ca.jacobian(ri, t) for ri in r)
-    v = (u + q * r[2] + rd[0], rd[1], w - q * r[0] + rd[2])
+    v = _point_velocity(u, w, q, lateral, r, rd)
     return ca.atan2(-_dot(v, e_n), _dot(v, e_c))
 
 
 def cycle_mean_angle(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, u, w, q, frequency, amplitude,
-                     twist_amplitude, twist_phase, incidence):
+                     twist_amplitude, twist_phase, incidence, lateral=SYMMETRIC):
     """Cycle mean of each strip's 3/4-chord relative angle at a frozen flight state [rad] (vector over strips).
 
     The rectangle rule over :data:`MEAN_SAMPLES` phases (spectrally accurate for the smooth periodic
     angle) at :data:`MEAN_STATIONS` Gauss-Legendre stations of the semi-span, interpolated to the strip
     midpoints by the degree-4 polynomial through the stations (with fewer strips than stations, exactly
-    at the strips).
+    at the strips). ``lateral`` = (v [m/s], p, r [rad/s]) of the right wing's motion (six degrees of freedom).
     """
     ts, ss = ca.SX.sym("t"), ca.SX.sym("s")
     args = [ca.SX.sym(n) for n in ("u", "w", "q", "frequency", "amplitude", "twist_amplitude", "twist_phase",
                                    "incidence")]
-    fn = ca.Function("relative_angle", [ts, ss, *args],
-                     [_three_quarter_chord_angle(vehicle, schedule, ts, ss, *args)])
+    lat_sym = SYMMETRIC if lateral is SYMMETRIC else tuple(ca.SX.sym(n) for n in ("v", "p", "r"))
+    lat_args = [] if lateral is SYMMETRIC else list(lat_sym)
+    fn = ca.Function("relative_angle", [ts, ss, *args, *lat_args],
+                     [_three_quarter_chord_angle(vehicle, schedule, ts, ss, *args, lateral=lat_sym)])
+    lat_vals = [] if lateral is SYMMETRIC else list(lateral)
     if strips.count <= MEAN_STATIONS:
         stations, basis = strips.s, np.eye(strips.count)
     else:
@@ -94,13 +121,13 @@ def cycle_mean_angle(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedul
         total = 0.0
         for j in range(m):
             total = total + fn(j / (m * frequency), float(sk), u, w, q, frequency, amplitude, twist_amplitude,
-                               twist_phase, incidence)
+                               twist_phase, incidence, *lat_vals)
         means.append(total / m)
     return ca.mtimes(ca.DM(basis), ca.vertcat(*means))
 
 
 def _section_motion(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, t, u, w, q, frequency, amplitude,
-                    twist_amplitude, twist_phase, incidence) -> dict:
+                    twist_amplitude, twist_phase, incidence, lateral=SYMMETRIC) -> dict:
     """Each strip's flapping and twist angles, its chord and normal directions (body axes), and the position
     and velocity of its quarter-, half- and three-quarter-chord points (velocities through the air)."""
     c, s, sf = strips.chord, strips.s, strips.span_fraction
@@ -117,13 +144,12 @@ def _section_motion(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule
         """Position of the chord point xc (fraction behind the LE), and its velocity through the air."""
         r = (x_root - xc * c * cb, s * cphi - xc * c * sphi * sb, s * sphi + xc * c * cphi * sb)
         r_rel_dot = tuple(ca.jacobian(ri, t) for ri in r)  # exact: prescribed motion only
-        v = (u + q * r[2] + r_rel_dot[0], r_rel_dot[1], w - q * r[0] + r_rel_dot[2])
-        return r, r_rel_dot, v
+        return r, r_rel_dot, _point_velocity(u, w, q, lateral, r, r_rel_dot)
 
     r25, rd25, _ = point(0.25)
     r50, rd50, v50 = point(0.5)
     _, _, v75 = point(0.75)
-    return {"cphi": cphi, "sphi": sphi, "beta_dot": beta_dot, "beta_ddot": beta_ddot, "e_c": e_c, "e_n": e_n,
+    return {"lateral": lateral, "cphi": cphi, "sphi": sphi, "beta_dot": beta_dot, "beta_ddot": beta_ddot, "e_c": e_c, "e_n": e_n,
             "r25": r25, "rd25": rd25, "r50": r50, "rd50": rd50, "v50": v50, "v75": v75}
 
 
@@ -144,11 +170,13 @@ def _attached_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule
     v_rel = ca.sqrt(vc**2 + vn**2 + _SPEED_EPS**2)
     alpha_dot = ca.jacobian(alpha_r, t)  # partial rate at a frozen flight state
     pitch_rate = m["beta_dot"] + q * m["cphi"]  # section angular velocity about its spanwise axis
+    if m["lateral"] is not SYMMETRIC:
+        pitch_rate = pitch_rate + m["lateral"][2] * m["sphi"]
 
     k = 2.0 * np.pi * frequency * c / (2.0 * speed_ref)
     f_prime, g_over_k = jones_lag(k, ar)
     steady = cycle_mean_angle(vehicle, strips, schedule, u, w, q, frequency, amplitude, twist_amplitude,
-                              twist_phase, incidence) - alpha_ref
+                              twist_phase, incidence, lateral=m["lateral"]) - alpha_ref
     alpha_eff = ar / (2.0 + ar) * (alpha_ref + alpha0 + steady + f_prime * (alpha_r - alpha_ref - steady)
                                    + c / (2.0 * speed_ref) * g_over_k * alpha_dot)
     qc = 0.5 * rho * speed_ref * v_rel * c * ds
@@ -183,6 +211,80 @@ def _separation(vehicle: Vehicle, strips: Strips, m: dict, att: dict, cn_of) -> 
                                                  / (2.0 * att["v_rel"]))
     margin = smooth_abs(alpha_check, _ANGLE_EPS) - (a.stall_angle + delay)
     return 0.5 * (1.0 + ca.tanh(margin / a.stall_blend_width)), dN_sep
+
+
+def _strip_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, t, u, w, q, frequency, amplitude,
+                 twist_amplitude, twist_phase, incidence, cn_table, lateral=SYMMETRIC) -> dict:
+    """The right wing's strip forces at the quarter and half chord (body axes) and section moments, blended
+    between attached and separated flow, with the motion and the attached-flow terms they come from."""
+    cn_of = cn_table if cn_table is not None else normal_force_interpolant(vehicle.aero.normal_force_coefficient_90)
+    m = _section_motion(vehicle, strips, schedule, t, u, w, q, frequency, amplitude, twist_amplitude, twist_phase,
+                        incidence, lateral)
+    att = _attached_loads(vehicle, strips, schedule, m, t, u, w, q, frequency, amplitude, twist_amplitude,
+                          twist_phase, incidence)
+    sep, dN_sep = _separation(vehicle, strips, m, att, cn_of)
+    e_c, e_n = m["e_c"], m["e_n"]
+    n25 = (1.0 - sep) * att["dN_c"]
+    n50 = (1.0 - sep) * att["dN_a"] + sep * dN_sep
+    fx = (1.0 - sep) * att["dFx_att"]
+    m_sec = (1.0 - sep) * (att["dM_ac"] + att["dM_a"])
+    f25 = tuple(n25 * e_n[i] + fx * e_c[i] for i in range(3))
+    f50 = tuple(n50 * e_n[i] for i in range(3))
+    return {"motion": m, "attached": att, "sep": sep, "f25": f25, "f50": f50, "m_sec": m_sec}
+
+
+def wing_side_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, t, velocity, rates, frequency,
+                    amplitude, twist_amplitude, twist_phase, incidence, *, side: int = 1,
+                    cn_table: ca.Function | None = None) -> dict:
+    """Loads of one wing in the full body motion, in body axes about the hinge (six degrees of freedom).
+
+    The left wing (``side = -1``) is the right wing of the mirrored motion (u, -v, w, -p, q, -r), its side force
+    and its rolling and yawing moments mirrored back; each wing flaps with its own amplitude.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Wing geometry, sections, stall and lag settings.
+    strips : Strips
+        The strips of the wing.
+    schedule : FlappingSchedule
+        Flapping angle over the cycle.
+    t : casadi.SX
+        Time [s].
+    velocity : tuple of casadi.SX
+        (u, v, w), body-axis velocity of the hinge through the air [m/s].
+    rates : tuple of casadi.SX
+        (p, q, r), body rates [rad/s].
+    frequency, amplitude, twist_amplitude, twist_phase, incidence : casadi.SX
+        f [Hz], this wing's theta1_max [rad], beta0_max [rad], psi [rad], theta_w [rad].
+    side : {1, -1}
+        Right (+1) or left (-1) wing.
+    cn_table : casadi.Function, optional
+        Post-stall normal-force interpolant.
+
+    Returns
+    -------
+    dict
+        ``force`` (3,) [N] and ``moment`` (3,) about the hinge [N m], body axes; ``power`` [W]; per strip
+        ``separated`` and ``alpha`` [rad].
+    """
+    if side not in (1, -1):
+        raise ValueError(f"side = {side!r}; expected 1 (right) or -1 (left)")
+    u, v, w = velocity
+    p, q, r = rates
+    lateral = (side * v, side * p, side * r)
+    ld = _strip_loads(vehicle, strips, schedule, t, u, w, q, frequency, amplitude, twist_amplitude, twist_phase,
+                      incidence, cn_table, lateral)
+    m, f25, f50, m_sec = ld["motion"], ld["f25"], ld["f50"], ld["m_sec"]
+    axis = (0.0, m["cphi"], m["sphi"])  # the section's nose-up rotation axis
+    force = [ca.sum1(f25[i] + f50[i]) for i in range(3)]
+    m25, m50 = _cross(m["r25"], f25), _cross(m["r50"], f50)
+    moment = [ca.sum1(m25[i] + m50[i] + m_sec * axis[i]) for i in range(3)]
+    power = ca.sum1(-(_dot(f25, m["rd25"]) + _dot(f50, m["rd50"])) - m_sec * m["beta_dot"])
+    mirror = (1.0, float(side), 1.0)
+    return {"force": tuple(force[i] * mirror[i] for i in range(3)),
+            "moment": (moment[0] * side, moment[1], moment[2] * side),
+            "power": power, "separated": ld["sep"], "alpha": ld["attached"]["alpha_r"]}
 
 
 def extended_wing_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSchedule, t, u, w, q,
@@ -221,23 +323,13 @@ def extended_wing_loads(vehicle: Vehicle, strips: Strips, schedule: FlappingSche
     """
     if lumping not in ("strips", "midspan"):
         raise ValueError(f"lumping = {lumping!r}; expected 'strips' or 'midspan'")
-    cn_of = cn_table if cn_table is not None else normal_force_interpolant(vehicle.aero.normal_force_coefficient_90)
-    m = _section_motion(vehicle, strips, schedule, t, u, w, q, frequency, amplitude, twist_amplitude, twist_phase,
-                        incidence)
-    att = _attached_loads(vehicle, strips, schedule, m, t, u, w, q, frequency, amplitude, twist_amplitude,
-                          twist_phase, incidence)
-    sep, dN_sep = _separation(vehicle, strips, m, att, cn_of)
+    ld = _strip_loads(vehicle, strips, schedule, t, u, w, q, frequency, amplitude, twist_amplitude, twist_phase,
+                      incidence, cn_table)
+    m, att, sep, f25, f50, m_sec = (ld[k] for k in ("motion", "attached", "sep", "f25", "f50", "m_sec"))
     c = strips.chord
-    cphi, sphi, e_c, e_n = m["cphi"], m["sphi"], m["e_c"], m["e_n"]
+    cphi, sphi = m["cphi"], m["sphi"]
     r25, rd25, r50, rd50, beta_dot = m["r25"], m["rd25"], m["r50"], m["rd50"], m["beta_dot"]
     speed_ref, x_root = att["speed_ref"], vehicle.wing.root_x
-
-    n25 = (1.0 - sep) * att["dN_c"]
-    n50 = (1.0 - sep) * att["dN_a"] + sep * dN_sep
-    fx = (1.0 - sep) * att["dFx_att"]
-    m_sec = (1.0 - sep) * (att["dM_ac"] + att["dM_a"])
-    f25 = tuple(n25 * e_n[i] + fx * e_c[i] for i in range(3))
-    f50 = tuple(n50 * e_n[i] for i in range(3))
 
     # per strip: body x/z force, hinge moment (section moment projected on the pitch axis), power
     fx_strip = f25[0] + f50[0]

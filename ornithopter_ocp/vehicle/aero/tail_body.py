@@ -9,10 +9,50 @@ from ..file import Vehicle
 from .common import friction_coefficient, smooth_abs
 from .tables import normal_force_interpolant
 
-__all__ = ["tail_loads", "body_loads", "tail_function"]
+__all__ = ["plate_coefficients", "tail_loads", "body_loads", "tail_function"]
 
 _SPEED_EPS = 1e-3
 _ANGLE_EPS = 1e-3
+
+
+def plate_coefficients(vehicle: Vehicle, alpha, speed, aspect_ratio, chord, cn_of, *, friction: bool = True):
+    """Lift and drag coefficients of a flat plate and its separated-flow weight: attached lift slope
+    ``2 pi AR / (AR + 2)`` with friction and induced drag, blended smoothly (tanh of the stall margin) into the
+    post-stall table's normal force.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+        Stall angle and blend width, air viscosity.
+    alpha : casadi.SX
+        Angle of attack [rad].
+    speed : casadi.SX
+        Local speed [m/s] (Reynolds number of the friction drag).
+    aspect_ratio, chord : float
+        Effective aspect ratio [-] and chord [m].
+    cn_of : casadi.Function
+        Post-stall normal-force coefficient of the angle.
+    friction : bool
+        Include the friction drag (False: counted elsewhere).
+
+    Returns
+    -------
+    (cl, cd, sep) : casadi.SX
+    """
+    a = vehicle.aero
+    ar = aspect_ratio
+    cl_att = 2.0 * np.pi * ar / (ar + 2.0) * alpha
+    induced = cl_att**2 / (np.pi * ar)
+    if friction:
+        re = speed * chord / vehicle.air.kinematic_viscosity
+        cd_att = friction_coefficient(re) + induced
+    else:
+        cd_att = induced
+    cn = cn_of(alpha)
+    sep = 0.5 * (1.0 + ca.tanh((smooth_abs(alpha, _ANGLE_EPS) - a.stall_angle) / a.stall_blend_width))
+    cl = (1.0 - sep) * cl_att + sep * cn * ca.cos(alpha)
+    cd = (1.0 - sep) * cd_att + sep * cn * ca.sin(alpha)
+    return cl, cd, sep
 
 
 def tail_loads(vehicle: Vehicle, u, w, q, tail_pitch, *, cn_table: ca.Function | None = None) -> dict:
@@ -42,8 +82,7 @@ def tail_loads(vehicle: Vehicle, u, w, q, tail_pitch, *, cn_table: ca.Function |
     """
     tail = vehicle.tail
     rho = vehicle.air.density
-    a = vehicle.aero
-    cn_of = cn_table if cn_table is not None else normal_force_interpolant(a.normal_force_coefficient_90)
+    cn_of = cn_table if cn_table is not None else normal_force_interpolant(vehicle.aero.normal_force_coefficient_90)
     xt, zt = tail.hinge_x, tail.hinge_z
     vx = u + q * zt
     vz = w - q * xt
@@ -51,14 +90,7 @@ def tail_loads(vehicle: Vehicle, u, w, q, tail_pitch, *, cn_table: ca.Function |
     downwash = tail.downwash_gradient * (ca.atan2(w, u) + vehicle.wing.incidence)
     alpha = ca.atan2(vz, vx) - downwash - tail_pitch
 
-    ar = tail.aspect_ratio
-    cl_att = 2.0 * np.pi * ar / (ar + 2.0) * alpha
-    re = speed * tail.chord / vehicle.air.kinematic_viscosity
-    cd_att = friction_coefficient(re) + cl_att**2 / (np.pi * ar)
-    cn = cn_of(alpha)
-    sep = 0.5 * (1.0 + ca.tanh((smooth_abs(alpha, _ANGLE_EPS) - a.stall_angle) / a.stall_blend_width))
-    cl = (1.0 - sep) * cl_att + sep * cn * ca.cos(alpha)
-    cd = (1.0 - sep) * cd_att + sep * cn * ca.sin(alpha)
+    cl, cd, _ = plate_coefficients(vehicle, alpha, speed, tail.aspect_ratio, tail.chord, cn_of)
     qs = 0.5 * rho * speed**2 * tail.area
     lift, drag = qs * cl, qs * cd
     # lift normal to the local velocity (up for forward flight), drag against it

@@ -1,0 +1,99 @@
+"""Figures of six-degree-of-freedom results: the lateral mode shapes and a lateral flight."""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import numpy as np
+
+from .common import plt
+
+__all__ = ["plot_lateral_modes", "plot_lateral_flight"]
+
+#: the lateral states of a mode shape, with the characteristic scale used to compare them
+_LATERAL = ("phi", "v", "p", "r")
+
+
+def _scaled(mode, result) -> np.ndarray:
+    """The mode's lateral components in characteristic scales (equivalent speeds: U dphi, dv, l dp, l dr)."""
+    scales = result.extras.get("state_scales", {})
+    return np.array([complex(mode.shape[n]) / scales.get(n, 1.0) for n in _LATERAL])
+
+
+def plot_lateral_modes(result, axes=None):
+    """Lateral mode shapes: for each lateral mode, the magnitude of (phi, v, p, r) in characteristic scales
+    (normalised to the largest, one shared 0-1 scale) and each component's phase relative to the roll angle.
+
+    Parameters
+    ----------
+    result : FloquetResult
+        A 6-DOF Floquet result (modes labelled with their plane).
+    axes : sequence of Axes, optional
+        One per lateral mode.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    modes = [m for m in result.modes if m.plane == "lateral"]
+    n = max(1, len(modes))
+    if axes is None:
+        fig, axes = plt().subplots(1, n, figsize=(3.6 * n, 3.6), sharey=True, squeeze=False)
+        axes = axes[0]
+    fig = axes[0].figure
+    x = np.arange(len(_LATERAL))
+    for ax, m in zip(axes, modes):
+        c = _scaled(m, result)
+        mag = np.abs(c) / max(np.abs(c).max(), 1e-300)
+        ref = c[0] if abs(c[0]) > 1e-9 * np.abs(c).max() else c[int(np.argmax(np.abs(c)))]
+        phase = [math.degrees(cmath.phase(v / ref)) if abs(v) > 1e-12 else 0.0 for v in c]
+        ax.bar(x, mag, 0.6, color="tab:blue")
+        for xi, (h, ph) in enumerate(zip(mag, phase)):
+            ax.text(xi, h + 0.03, f"{ph:+.0f} deg", ha="center", fontsize=7)
+        per = f"period {m.period_s:.3f} s" if math.isfinite(m.period_s) else "real"
+        t2 = (f"half in {m.time_to_half_s:.3g} s" if m.time_to_half_s else
+              f"doubles in {m.time_to_double_s:.3g} s" if m.time_to_double_s else "")
+        ax.set_title(f"{m.label}\n|mu| = {abs(m.multiplier):.4g}, {per}, {t2}", fontsize=8)
+        ax.set_xticks(x)
+        ax.set_xticklabels(["U dphi", "dv", "l dp", "l dr"])
+        ax.set_ylim(0, 1.2)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0].set_ylabel("magnitude, characteristic scales [-]")
+    fig.suptitle("lateral Floquet modes (phase relative to the roll angle)", fontsize=9, y=1.04)
+    return fig
+
+
+def plot_lateral_flight(result, axes=None):
+    """A 6-DOF flight's lateral motion: the ground track (x_E, y_E) and bank, sideslip and heading against time.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A flight of the 6-DOF model.
+    axes : sequence of 4 Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if axes is None:
+        fig, axes = plt().subplots(2, 2, figsize=(10.0, 6.4))
+        axes = axes.ravel()
+    fig = axes[0].figure
+    names = list(result.state_names)
+    x = result.x
+    axes[0].plot(x[:, names.index("y_E")], x[:, names.index("x_E")], lw=0.9)
+    axes[0].set_xlabel("y_E, right [m]")
+    axes[0].set_ylabel("x_E, forward [m]")
+    axes[0].set_title("ground track", fontsize=9)
+    for ax, y, lab in ((axes[1], np.degrees(x[:, names.index("phi")]), "bank phi [deg]"),
+                       (axes[2], np.degrees(result.outputs["sideslip"]), "sideslip [deg]"),
+                       (axes[3], np.degrees(x[:, names.index("psi")]), "heading psi [deg]")):
+        ax.plot(result.t, y, lw=0.8)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(lab)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
