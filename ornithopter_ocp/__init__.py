@@ -6,6 +6,7 @@ The public surface, ``import ornithopter_ocp as oo``::
     model = oo.build_model(vehicle)              # named CasADi Functions + a description by name
     trim = oo.trim(model, targets={"mean_climb_rate": 0.0})
     modes = oo.floquet(trim)                     # multipliers, branch-resolved modes, labels
+    model6 = oo.build_model(vehicle, dof=6)      # per-side wings, fin and rudder: lateral modes too
     orbit = oo.periodic_orbit(ode, x_guess, period_guess=6.0)   # any CasADi ODE
     branch = oo.continue_orbit(orbit, "c", 4.0)                 # its branch, folds and doublings located
     plan = oo.plan_altitude_change(model, trim, target_altitude=trim_altitude + 4.2, duration=20.0)
@@ -38,7 +39,7 @@ from .periodic.collocation import Mesh
 from .periodic.floquet import FloquetError, FloquetResult, Mode
 from .periodic.orbit import OrbitError, PeriodicOrbit, periodic_orbit
 from .periodic.riccati import LqrWeights
-from .vehicle.dynamics import Model, build_model
+from .vehicle.dynamics import Model, Model6, build_model
 from .vehicle.file import ConfigError, Vehicle, load_vehicle
 from .vehicle.tail_schedule import TailSchedule
 
@@ -53,6 +54,7 @@ __all__ = [
     "Mesh",
     "Mode",
     "Model",
+    "Model6",
     "ModelDescription",
     "OrbitError",
     "PeriodSpec",

@@ -148,8 +148,8 @@ class TrimProblem:
         if not (isinstance(tail_pitch, (int, float, np.floating)) and math.isfinite(tail_pitch)):
             raise ValueError(f"tail_pitch = {tail_pitch!r}; expected a finite angle [rad]")
         u = np.array(model.default_u, dtype=float).ravel()
-        if guess is not None and len(guess.control_names) == u.size:
-            u = np.array(guess.u, dtype=float)
+        if guess is not None and u.size > 1 and len(getattr(guess, "control_names", ())) == u.size:
+            u = np.array(guess.u, dtype=float)  # the guess's other controls (rudder, differential amplitude)
         u[i_tail] = float(tail_pitch)
         theta = np.concatenate([p, u])
         names = (*model.param_names, *model.control_names)

@@ -1,0 +1,144 @@
+"""The lateral stage: the six-degree-of-freedom Floquet modes of the paper trim, with every cross-check, and the
+same vehicle without its fin (what the fin does to the lateral modes)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+from ..analysis.modes import floquet
+from ..core.io import read_json, write_csv
+from ..plotting import plot_lateral_modes
+from ..vehicle.dynamics import build_model
+from .context import Stage, StageResult, StudyContext
+from .io import file_sha256
+from .stages_trim import paper_trim
+
+__all__ = ["LATERAL", "report_lines", "mode_rows", "CSV_COLUMNS"]
+
+CSV_COLUMNS = ("case", "label", "plane", "abs_multiplier", "arg_multiplier_deg", "period_s", "damping_ratio",
+               "time_to_half_s", "time_to_double_s", "branch_energy_share", "fd_difference",
+               "averaged_over_flapping_re", "averaged_over_flapping_im", "floquet_over_flapping_re",
+               "floquet_over_flapping_im", "simulated_decay_rate_per_s", "floquet_decay_rate_per_s")
+
+
+def mode_rows(case: str, data: dict) -> list[tuple]:
+    """Rows of :data:`CSV_COLUMNS` for one case's Floquet JSON.
+
+    Parameters
+    ----------
+    case : str
+        Its name in the table.
+    data : dict
+        The Floquet result's JSON (with the ``lateral`` cross-checks when verified).
+    """
+    cross = {m["label"]: m for m in data.get("lateral", {}).get("modes", [])}
+    rows = []
+    for m in data["modes"]:
+        c = cross.get(m["label"], {})
+        avg = c.get("averaged_over_flapping_frequency", [None, None])
+        flo = c.get("exponent_over_flapping_frequency", [None, None])
+        rows.append((case, m["label"], m["plane"], m["abs_multiplier"], math.degrees(m["arg_multiplier_rad"]),
+                     m["period_s"], m["damping_ratio"], m["time_to_half_s"], m["time_to_double_s"],
+                     m["branch_energy_share"], c.get("fd_difference"), avg[0], avg[1], flo[0], flo[1],
+                     c.get("simulated_decay_rate_per_s"), c.get("floquet_decay_rate_per_s")))
+    return rows
+
+
+def _lateral(ctx: StudyContext) -> StageResult:
+    model = ctx.model6
+    trim = paper_trim(model, ctx.scenario, search_others=False)
+    res = floquet(model, trim, verify=True, continuation_steps=ctx.scenario.modes.continuation_steps)
+    data = res.to_json()
+    data["case"] = "paper"
+    # the same vehicle without a fin (the CasADi virtual machine: one short analysis, no compile)
+    bare = build_model(replace(ctx.vehicle, fin=None), dof=6, backend="sx")
+    bare_trim = paper_trim(bare, ctx.scenario, search_others=False)
+    bare_res = floquet(bare, bare_trim)
+    data["without_fin"] = {"success": bare_res.success, "trim_tail_pitch_rad": bare_trim.tail_pitch,
+                           "mean_airspeed_mps": bare_trim.means["airspeed"],
+                           "modes": [m.to_json() for m in bare_res.modes]}
+    ctx.write_json("lateral_modes.json", data)
+    rows = mode_rows("paper trim", data) + mode_rows("paper trim, no fin", data["without_fin"])
+    write_csv(ctx.out / "lateral_modes.csv", CSV_COLUMNS, rows)
+    ctx.files["lateral_modes.csv"] = file_sha256(ctx.out / "lateral_modes.csv")
+    ctx.save_figure(plot_lateral_modes(res), "lateral_modes.png")
+    lines = [f"lateral (paper trim, 6 DOF, {trim.means['airspeed']:.3f} m/s) -> {ctx.out}: {res.record.describe()}"]
+    for m in res.modes:
+        lines.append(f"  {m.label} ({m.plane}): |mu| {abs(m.multiplier):.6f}, period {m.period_s:.3f} s, damping "
+                     f"ratio {m.damping_ratio:.3f}")
+    return StageResult("lateral", "\n".join(lines), ctx.take_files(), data, res, 0 if res.success else 2)
+
+
+def _fmt(v, unit: str = "", digits: int = 3) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return f"{v:.{digits}g}{unit}"
+
+
+def report_lines(out) -> list[str]:
+    """REPORT.md section: the lateral mode table, what is new and how it was verified."""
+    p = Path(out) / "lateral_modes.json"
+    if not p.exists():
+        return []
+    d = read_json(p)
+    checks = {c["name"]: c for c in d["checks"]}
+    lat = d.get("lateral", {})
+    t = d["trim"]
+    lines = ["## Six degrees of freedom: lateral modes", "",
+             "The same vehicle file in six degrees of freedom (per-side strip wings, vertical fin with rudder, full "
+             "time-varying inertia): the symmetric trim is the planar paper trim with the lateral states zero, and "
+             "its Floquet modes split exactly into longitudinal and lateral sets. **This is new**: no published "
+             "lateral Floquet mode set of a tailed flapping-wing vehicle in forward flight exists to compare with "
+             "(published lateral results for flapping flight use cycle-averaged linear models), so the evidence is "
+             "internal: independent methods agreeing.", "",
+             f"Trim: {t['mean_airspeed_mps']:.3f} m/s, tail pitch {t['tail_pitch_deg']:.3f} deg, period "
+             f"{t['period_s']:g} s.", "",
+             "| mode | plane | abs(mu) per wingbeat | period [s] | damping ratio | half / double [s] | "
+             "cycle-averaged model, lambda / (2 pi f) | Floquet, lambda / (2 pi f) |",
+             "|---|---|---|---|---|---|---|---|"]
+    cross = {m["label"]: m for m in lat.get("modes", [])}
+    for m in d["modes"]:
+        c = cross.get(m["label"], {})
+        avg, flo = c.get("averaged_over_flapping_frequency"), c.get("exponent_over_flapping_frequency")
+        hd = (f"half {_fmt(m['time_to_half_s'])}" if m["time_to_half_s"] else
+              f"double {_fmt(m['time_to_double_s'])}" if m["time_to_double_s"] else "-")
+        lines.append(f"| {m['label']} | {m['plane']} | {m['abs_multiplier']:.5g} | {_fmt(m['period_s'])} | "
+                     f"{_fmt(m['damping_ratio'])} | {hd} | "
+                     f"{'-' if not avg else f'{avg[0]:.4f} + {avg[1]:.4f}i'} | "
+                     f"{'-' if not flo else f'{flo[0]:.4f} + {flo[1]:.4f}i'} |")
+    lines += [""]
+    verified = []
+    for name, words in (("fd_monodromy", "lateral multipliers against a finite-difference monodromy of independent "
+                                         "CVODES re-integrations"),
+                        ("method_agreement", "collocation monodromy against CVODES forward sensitivities"),
+                        ("mesh_change", "multipliers on a twice finer mesh"),
+                        ("growth", "growth of a nonlinear perturbed flight per period against abs(mu)"),
+                        ("planar_agreement", "longitudinal multipliers against the planar model's")):
+        if name in checks:
+            c = checks[name]
+            verified.append(f"{words}: {c['value']:.1e} (tolerance {c['tolerance']:g}, "
+                            f"{'passed' if c['passed'] else 'FAILED'})")
+    lines += ["How it was verified: " + "; ".join(verified) + ".", ""]
+    wf = d.get("without_fin")
+    if wf and wf.get("success"):
+        by = {m["label"]: m for m in wf["modes"]}
+        own = {m["label"]: m for m in d["modes"]}
+        parts = [f"{k} abs(mu) {own[k]['abs_multiplier']:.4g} -> {by[k]['abs_multiplier']:.4g}"
+                 + (f" (period {own[k]['period_s']:.3f} -> {by[k]['period_s']:.3f} s)" if own[k]["period_s"]
+                    and by[k]["period_s"] else "")
+                 for k in ("Dutch roll", "spiral", "roll subsidence") if k in by and k in own]
+        lines += ["Without the fin (same trim, the fin removed): " + "; ".join(parts) + ". The fin damps and "
+                  "stiffens the Dutch roll; the spiral diverges with or without it: with no dihedral (the wings' "
+                  "mean flapping angle is zero) the spiral's rate is set by the wings' rolling moment due to yaw "
+                  "rate against their roll damping, about (g/U) L_r/abs(L_p), which the fin does not change.", ""]
+    return lines
+
+
+def _load(ctx: StudyContext):
+    return read_json(ctx.out / "lateral_modes.json")
+
+
+LATERAL = Stage("lateral", ("trim", "modes"), ("lateral_modes.json", "lateral_modes.csv", "lateral_modes.png"),
+                _lateral, _load)
