@@ -308,3 +308,17 @@ def test_jacobian_matches_finite_differences(m6):
 def test_angles_are_radians_in_the_model(m6):
     assert m6.description.params[1].unit == "rad"
     assert math.isclose(m6.default_p[1], deg(45))
+
+
+def test_with_a_wind_the_heading_is_periodic_not_cyclic(vehicle):
+    """A headwind turned is a crosswind: with wind controls the right-hand side depends on psi, so psi leaves the
+    cyclic states."""
+    m = build_model(vehicle, dof=6, backend="sx", wind=True)
+    assert m.description.cyclic == ("x_E", "y_E", "z_E")
+    assert "psi" in m.description.periodic_states
+    x = embed_planar(np.array([0, -10, 0.1, 8.0, 0.8, 0.0]), m)
+    u = np.array([0.1, 0.0, 0.0, 2.0, 0.0, 0.0])
+    x2 = x.copy()
+    x2[5] = 0.3
+    assert np.abs(_rhs(m, 0.01, x2, u) - _rhs(m, 0.01, x, u))[6:].max() > 1e-3
+    assert set(m.position_start(5.0)) == {"x_E", "y_E", "z_E"}

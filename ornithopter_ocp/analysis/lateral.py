@@ -2,11 +2,12 @@
 
 * Plane: the share of the mode's energy (its eigenvector in the description's characteristic scales, an
   equivalent speed per state) in the longitudinal states (theta, u, w, q) or the lateral ones (phi, v, p, r).
-  In symmetric flight the two sets decouple exactly, so the share is 1 to round-off; a share below
+  (psi too when it is periodic, with a wind). In symmetric flight the two sets decouple exactly, so the share is 1
+  to round-off; a share below
   :data:`PLANE_SHARE` is reported as ``coupled``.
 * Names: longitudinal modes as in the planar analysis (phugoid, short period); lateral oscillatory: Dutch roll
-  (the slowest-decaying one; further ones ``oscillatory (lateral)``); lateral real: the fastest is the roll
-  subsidence, the slowest the spiral (with one real lateral mode: roll subsidence when its roll-rate share is
+  (the least damped one; further ones ``oscillatory (lateral)``); lateral real: the fastest-decaying is the roll
+  subsidence, the least stable (slowest decay or growth) the spiral (with one real lateral mode: roll subsidence when its roll-rate share is
   the largest, spiral otherwise).
 * Cross-checks (``verify``): the monodromy of the reduced state by central finite differences of independent
   CVODES re-integrations (its lateral multipliers against the collocation ones); the cycle-averaged linear
@@ -30,7 +31,7 @@ __all__ = ["PLANES", "PLANE_SHARE", "mode_plane", "label_modes_6", "fd_monodromy
            "other_controls"]
 
 #: the periodic states of each plane
-PLANES = {"longitudinal": ("theta", "u", "w", "q"), "lateral": ("phi", "v", "p", "r")}
+PLANES = {"longitudinal": ("theta", "u", "w", "q"), "lateral": ("phi", "psi", "v", "p", "r")}
 #: below this energy share in one plane a mode is ``coupled``
 PLANE_SHARE = 0.9
 #: multipliers computed two independent ways must agree to this
@@ -60,7 +61,8 @@ def mode_plane(mode, description) -> tuple[str, float]:
 
 
 def _rate(mode) -> float:
-    return abs(math.log(max(abs(mode.multiplier), 1e-300)))
+    """ln |mu| per period: negative decays, positive grows."""
+    return math.log(max(abs(mode.multiplier), 1e-300))
 
 
 def label_modes_6(modes, description, longitudinal_labeller) -> list:
@@ -81,7 +83,8 @@ def label_modes_6(modes, description, longitudinal_labeller) -> list:
     for i, m in zip(lon, longitudinal_labeller([modes[i] for i in lon])):
         out[i] = m
     lat = [i for i, (pl, _) in enumerate(planes) if pl == "lateral"]
-    osc = sorted((i for i in lat if math.isfinite(modes[i].period_s)), key=lambda i: _rate(modes[i]))
+    # oscillatory: the least damped first; real: the fastest-decaying first, the least stable last
+    osc = sorted((i for i in lat if math.isfinite(modes[i].period_s)), key=lambda i: -_rate(modes[i]))
     real = sorted((i for i in lat if not math.isfinite(modes[i].period_s)), key=lambda i: _rate(modes[i]))
     e = {i: _energy(modes[i], description) for i in lat}
     for k, i in enumerate(osc):
@@ -93,9 +96,9 @@ def label_modes_6(modes, description, longitudinal_labeller) -> list:
         if len(real) == 1:
             name = "roll subsidence" if p_share >= max(e[i].values()) / (sum(e[i].values()) or 1.0) else "spiral"
         else:
-            name = "roll subsidence" if k == len(real) - 1 else "spiral" if k == 0 else "aperiodic (lateral)"
+            name = "roll subsidence" if k == 0 else "spiral" if k == len(real) - 1 else "aperiodic (lateral)"
         out[i] = replace(modes[i], label=name,
-                         label_reason=f"lateral, real; |ln mu| = {_rate(modes[i]):.3g} per period, roll-rate energy "
+                         label_reason=f"lateral, real; ln |mu| = {_rate(modes[i]):.3g} per period, roll-rate energy "
                                       f"share {p_share:.3g}")
     for i, (pl, share) in enumerate(planes):
         out[i] = replace(out[i], plane=pl)

@@ -206,7 +206,8 @@ def _simulated_growth(model, trim, mode: Mode, phi_red: np.ndarray, periods: int
 
 
 def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: int = 8, refine: bool | None = None,
-                    confirm: bool | None = None, confirm_periods: int = 4) -> FloquetResult:
+                    confirm: bool | None = None, confirm_periods: int = 4,
+                    lateral: bool | None = None) -> FloquetResult:
     """Floquet analysis of a vehicle trim (see :func:`ornithopter_ocp.analysis.modes.floquet`).
 
     Parameters
@@ -222,6 +223,9 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
         Run the refined-mesh check / the growth check (default: ``verify``).
     confirm_periods : int
         Periods of nonlinear flight per mode for the growth check.
+    lateral : bool, optional
+        A 6-DOF model's lateral cross-checks (finite-difference monodromy, cycle-averaged lateral model,
+        simulated decay, the planar model's multipliers; default: ``verify``).
     """
     if not trim.success:
         raise ValueError("trim did not converge or was not verified (success=False); expected a verified trim")
@@ -229,6 +233,7 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
         raise ValueError("the trim has no model attached; call floquet(model, trim)")
     refine = verify if refine is None else refine
     confirm = verify if confirm is None else confirm
+    lateral = verify if lateral is None else lateral
     system = model.periodic_system()
     d = model.description
     timings = {}
@@ -286,7 +291,7 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
                          checks=tuple(checks), diagnostics=diagnostics, solve_time_s=sum(timings.values()))
     result = FloquetResult(orbit=trim, multipliers=mults, trivial=trivial, monodromy=phi, modes=tuple(modes),
                            record=record, monodromy_sensitivity=phi_s, extras=extras, timings=timings)
-    if model.dof == 6 and verify:
+    if model.dof == 6 and lateral:
         t0 = time.perf_counter()
         lat_checks, extras["lateral"] = lateral_checks(model, trim, result, vmesh, A_nodes,
                                                        planar=_planar_floquet(model, trim))
@@ -304,6 +309,10 @@ def _planar_floquet(model, trim):
             trim.X[d.indices("states", ("y_E", "phi", "psi", "v", "p", "r"))]).max() > 1e-9:
         return None
     twin = planar_twin(model)
+    names = (*twin.description.control_names, *twin.description.param_names)
+    if any(f not in names for f in trim.free) or any(
+            g[len("mean_"):] not in twin.description.output_names for g in trim.targets):
+        return None  # a lateral quantity free or targeted: no planar counterpart
     prob = TrimProblem(twin, free=trim.free, targets=tuple(trim.targets), mesh=trim.mesh)
     t3 = prob.solve(tuple(trim.targets.values()), p=trim.p, tail_pitch=trim.tail_pitch,
                     altitude=float(model.altitude_of(trim.x0)), raise_on_failure=False)

@@ -111,8 +111,8 @@ class SimulationResult(Result):
     ----------
     t : ndarray (N,)
         Times [s].
-    x : ndarray (N, 6)
-        States ``x_E, z_E, theta, u, w, q``.
+    x : ndarray (N, nx)
+        States in the order of ``state_names`` (``x_E, z_E, theta, u, w, q`` longitudinal).
     tail_pitch : ndarray (N,)
         delta at the times [rad].
     outputs : dict of ndarray
@@ -276,7 +276,7 @@ def simulate(model: Model, x0, duration: float, tail: TailSchedule | float, p=No
     Parameters
     ----------
     model : Model
-    x0 : array_like (6,)
+    x0 : array_like (nx,)
         Initial state.
     duration : float
         [s]; rounded up to whole RK4 steps of length 1/(f n).
@@ -362,7 +362,7 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
     Other parameters as :func:`simulate`.
     model : Model
         The model.
-    x0 : array_like (6,)
+    x0 : array_like (nx,)
         Start state.
     duration : float
         [s].

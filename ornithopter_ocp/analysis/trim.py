@@ -154,8 +154,11 @@ class TrimProblem:
         theta = np.concatenate([p, u])
         names = (*model.param_names, *model.control_names)
         if guess is not None:
+            g_names = (*getattr(guess, "param_names", model.param_names),
+                       *getattr(guess, "control_names", model.control_names))
             for n in self.free:
-                theta[names.index(n)] = guess.orbit.p[names.index(n)]
+                if n in g_names and g_names.index(n) < len(guess.orbit.p):
+                    theta[names.index(n)] = guess.orbit.p[g_names.index(n)]
         desc = self.cache.system.description
         for n in self.free:
             v = desc.params[desc.index("params", n)]

@@ -49,7 +49,10 @@ def mode_rows(case: str, data: dict) -> list[tuple]:
 def _lateral(ctx: StudyContext) -> StageResult:
     model = ctx.model6
     trim = paper_trim(model, ctx.scenario, search_others=False)
-    res = floquet(model, trim, verify=True, continuation_steps=ctx.scenario.modes.continuation_steps)
+    # a quick run (the test suite's) leaves out the two slowest checks: CVODES sensitivities and the continuation
+    quick = ctx.scenario.quick
+    res = floquet(model, trim, verify=not quick, refine=True, confirm=True, lateral=True,
+                  continuation_steps=ctx.scenario.modes.continuation_steps)
     data = res.to_json()
     data["case"] = "paper"
     # the same vehicle without a fin (the CasADi virtual machine: one short analysis, no compile)
@@ -130,9 +133,10 @@ def report_lines(out) -> list[str]:
                     and by[k]["period_s"] else "")
                  for k in ("Dutch roll", "spiral", "roll subsidence") if k in by and k in own]
         lines += ["Without the fin (same trim, the fin removed): " + "; ".join(parts) + ". The fin damps and "
-                  "stiffens the Dutch roll; the spiral diverges with or without it: with no dihedral (the wings' "
-                  "mean flapping angle is zero) the spiral's rate is set by the wings' rolling moment due to yaw "
-                  "rate against their roll damping, about (g/U) L_r/abs(L_p), which the fin does not change.", ""]
+                  "stiffens the Dutch roll; the spiral diverges with or without it: with no wing dihedral (the mean "
+                  "flapping angle is zero) the spiral's rate is set mainly by the wings' rolling moment due to yaw "
+                  "rate against their roll damping, about (g/U) L_r/abs(L_p); the fin's own rolling moments in "
+                  "sideslip and yaw (it stands above the hinge line) barely move it.", ""]
     return lines
 
 

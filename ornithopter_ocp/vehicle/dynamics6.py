@@ -3,7 +3,7 @@ description the solvers read (names, units, scales, bounds, cyclic states, perio
 
 Built from the same vehicle file as the longitudinal model (``build_model(vehicle, dof=6)``). The cyclic states
 are x_E, y_E, z_E and psi (nothing depends on the position or the heading), so the reduced periodic state is
-(phi, theta, u, v, w, p, q, r).
+(phi, theta, u, v, w, p, q, r); with a wind (``wind=True``) the heading matters and psi is periodic too.
 """
 
 from __future__ import annotations
@@ -69,15 +69,17 @@ def describe_6(vehicle: Vehicle, *, wind: bool = False) -> ModelDescription:
     lim = vehicle.limits
     ctl = {c.name: c for c in d3.controls}
     for name, desc in (("rudder", "rudder, trailing edge left + (nose-left command)"),
-                       ("flap_differential", "flapping amplitude left minus right (roll-right command)")):
+                       ("flap_differential", "flapping amplitude left minus right (yaws the nose right)")):
         lo, hi = lim.of(name)
         ctl[name] = Variable(name=name, unit="rad", description=desc, scale=0.1, lower=lo, upper=hi)
     for c in ("x", "y", "z"):
         ctl[f"wind_{c}"] = Variable(name=f"wind_{c}", unit="m/s", description=f"wind velocity, inertial {c}")
     controls = tuple(ctl[n] for n in control_names_6(vehicle, wind))
     del U
+    # with a wind the heading matters (a headwind turned is a crosswind): psi is then a periodic state
+    cyclic = ("x_E", "y_E", "z_E") if wind else ("x_E", "y_E", "z_E", "psi")
     return ModelDescription(states=states, controls=controls, params=d3.params, outputs=d3.outputs + _OUTPUTS_LATERAL,
-                            cyclic=("x_E", "y_E", "z_E", "psi"), period=PeriodSpec.frequency("frequency"))
+                            cyclic=cyclic, period=PeriodSpec.frequency("frequency"))
 
 
 @dataclass(frozen=True)
@@ -97,7 +99,7 @@ class Model6(Model):
         return LATERAL_STATES
 
     def position_start(self, altitude: float, x_e: float = 0.0) -> dict[str, float]:
-        """Start values of the cyclic states (x_E, y_E, z_E, psi) at an altitude [m], heading 0.
+        """Start values of the cyclic states (x_E, y_E, z_E, and psi without wind) at an altitude [m], heading 0.
 
         Parameters
         ----------
@@ -106,7 +108,8 @@ class Model6(Model):
         x_e : float
             Forward position [m].
         """
-        return {"x_E": float(x_e), "y_E": 0.0, "z_E": -float(altitude), "psi": 0.0}
+        out = {"x_E": float(x_e), "y_E": 0.0, "z_E": -float(altitude), "psi": 0.0}
+        return {k: v for k, v in out.items() if k in self.description.cyclic}
 
     def u_from(self, values=None, **kwargs) -> np.ndarray:
         """Control vector from the defaults (zero) overridden by name -> value (SI, radians).

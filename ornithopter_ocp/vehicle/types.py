@@ -99,7 +99,7 @@ class Body:
     mass_centre_z: float  #: body z of the mass centre [m] (positive below the hinge)
     drag_area: float  #: reference area of the drag coefficient [m^2]
     drag_coefficient: float  #: [-]
-    roll_radius_of_gyration: float | None = None  #: about its own mass centre, x axis [m] (None: a quarter of pitch)
+    roll_radius_of_gyration: float | None = None  #: about its own mass centre, x axis [m] (None: 0.4 of the pitch one)
     yaw_radius_of_gyration: float | None = None  #: about its own mass centre, z axis [m] (None: the pitch one)
 
     @property
