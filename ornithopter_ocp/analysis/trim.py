@@ -32,6 +32,8 @@ from ..periodic.refine import PERIODICITY_TOL, ProblemCache, solve_verified
 from .trim_result import MEAN_KEYS, TrimResult
 from .trim_start import START_SPEED_FACTORS, cold_guess, cold_starts  # noqa: F401  (public here too)
 
+cold_start_pairs = cold_starts  # the module's name for the function (``solve`` has an option of that name)
+
 __all__ = ["TARGETS", "FREE_CHOICES", "TRIM_MESH", "COARSE_MESH", "TrimError", "TrimWarning", "TrimResult",
            "TrimProblem", "trim", "trim_advice", "cold_starts", "cold_guess"]
 
@@ -205,7 +207,7 @@ class TrimProblem:
     def solve(self, target_values=(), *, p=None, tail_pitch: float | None = None, altitude: float = 0.0,
               guess: TrimResult | None = None, guess_speed: float | None = None, guess_alpha: float | None = None,
               raise_on_failure: bool = True, check: bool = True, tol: float = PERIODICITY_TOL,
-              search_others: bool = False) -> TrimResult:
+              search_others: bool = False, cold_starts: bool = True, fallback: bool = True) -> TrimResult:
         """Solve the trim.
 
         Parameters
@@ -233,6 +235,11 @@ class TrimProblem:
             Periodicity tolerance [SI].
         search_others : bool
             Also solve from the other cold starts and report the distinct trims found (``other_trims``).
+        cold_starts : bool
+            After a warm start that fails, try the cold starts (default); False: fail at once (a continuation's
+            steps, where a failure means the family ends).
+        fallback : bool
+            Back a failed Newton solve up with IPOPT (default).
         """
         targets = self._targets(target_values)
         theta = self._theta(p, tail_pitch, guess)
@@ -243,10 +250,10 @@ class TrimProblem:
         with interruptible() as guard:
             res, used = None, {}
             if guess is not None:
-                res = solve_verified(self.cache, self._warm_guess(guess, theta, altitude), **kw)
+                res = solve_verified(self.cache, self._warm_guess(guess, theta, altitude), fallback=fallback, **kw)
                 used = {"warm_start": 1.0}
-            starts = cold_starts(self.model, guess_speed, guess_alpha)
-            if res is None or not res.record.converged:
+            starts = cold_start_pairs(self.model, guess_speed, guess_alpha)
+            if (res is None or not res.record.converged) and (cold_starts or guess is None):
                 for k, (speed, alpha) in enumerate(starts):
                     guard.check()
                     # IPOPT backs Newton up from the caller's own start only (the guess when one is given, else

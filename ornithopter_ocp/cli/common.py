@@ -29,6 +29,8 @@ LIMITS = {
     "incidence_deg": (-30.0, 30.0, "deg"), "from_deg": (-90.0, 90.0, "deg"), "to_deg": (-90.0, 90.0, "deg"),
     "jobs": (1, 64, ""), "rudder_deg": (-60.0, 60.0, "deg"), "flap_differential_deg": (-45.0, 45.0, "deg"),
     "roll_deg": (-80.0, 80.0, "deg"), "sideslip_deg": (-45.0, 45.0, "deg"),
+    "turn_rate_deg_s": (-720.0, 720.0, "deg/s"), "max_turn_rate_deg_s": (0.1, 720.0, "deg/s"),
+    "turn_step_deg_s": (0.1, 90.0, "deg/s"),
 }
 #: the largest sweep grid (points)
 MAX_SWEEP_POINTS = 1_000_000
@@ -79,10 +81,25 @@ def check_args(args) -> None:
             and getattr(args, "command", "") in ("trim", "modes"):
         raise ValueError(f"--speed {args.speed:g} with --case paper; the paper case's airspeed is its outcome: "
                          "--speed sets the level cruise, --case level")
+    _check_turn_args(args)
     if getattr(args, "out", None) is not None:
         check_output_folder(args.out)
     if getattr(args, "write", None) is not None:
         load_vehicle(args.write)
+
+
+def _check_turn_args(args) -> None:
+    """``--case turn`` needs six degrees of freedom and, for a trim, the turn rate; the turn rate needs the case."""
+    command, case = getattr(args, "command", ""), getattr(args, "case", None)
+    rate = getattr(args, "turn_rate_deg_s", None)
+    if case == "turn" and command in ("trim", "modes"):
+        if getattr(args, "dof", 3) != 6:
+            raise ValueError(f"--case turn needs the six-degree-of-freedom model; expected --dof 6 (got --dof "
+                             f"{getattr(args, 'dof', 3)})")
+        if rate is None:
+            raise ValueError("--case turn needs --turn-rate-deg-s R (the mean heading rate, right turn +)")
+    elif rate is not None:
+        raise ValueError(f"--turn-rate-deg-s {rate:g} without --case turn; expected --case turn --dof 6")
 
 
 def scenario_of(args):

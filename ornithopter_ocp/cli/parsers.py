@@ -126,9 +126,13 @@ def _trims(sub, fmt):
         _mesh(tp)
         if name in ("trim", "modes"):
             _dof(tp)
-            tp.add_argument("--case", choices=["paper", "level"], default="paper",
+            tp.add_argument("--case", choices=["paper", "level", "turn"], default="paper",
                             help="paper: free tail pitch, level flight from the paper's start; level: free tail pitch "
-                                 "and frequency at --speed")
+                                 "and frequency at --speed; turn (--dof 6): a steady level turn at "
+                                 "--turn-rate-deg-s and --speed, coordinated (tail pitch, rudder, differential "
+                                 "amplitude and frequency free)")
+            tp.add_argument("--turn-rate-deg-s", type=float, default=None,
+                            help="mean heading rate of --case turn [deg/s], right turn + (required with it)")
             tp.add_argument("--speed", type=float, default=None, help="level-cruise mean airspeed [m/s] "
                             "(default: scenario)")
         if name == "modes":
@@ -170,6 +174,14 @@ def _study(sub, fmt):
                        "|multiplier| and pitch attitude along the branch), with every zero-climb crossing refined "
                        "into a verified trim, upright or inverted, and the paper trim's fold margins.")
     _common(b, scenario=True, json_flag=True)
+    b.add_argument("--case", choices=["paper", "turn"], default="paper",
+                   help="paper: the paper case continued in --parameter; turn: steady level turns at --speed from "
+                        "straight flight to the tightest one, in six degrees of freedom")
+    b.add_argument("--speed", type=float, default=None, help="mean airspeed of --case turn [m/s] (default: the "
+                   "scenario's level airspeed)")
+    b.add_argument("--max-turn-rate-deg-s", type=float, default=180.0, help="largest turn rate of --case turn "
+                   "[deg/s]")
+    b.add_argument("--turn-step-deg-s", type=float, default=10.0, help="turn-rate step of --case turn [deg/s]")
     b.add_argument("--parameter", default=None, help="control or parameter to continue (default: scenario, tail_pitch)")
     b.add_argument("--from-deg", type=float, default=None, help="start of the range [deg] (angles; default: scenario)")
     b.add_argument("--to-deg", type=float, default=None, help="end of the range [deg] (angles; default: scenario)")

@@ -8,10 +8,11 @@ from pathlib import Path
 
 from ..analysis.modes import floquet
 from ..analysis.trim import TRIM_MESH, TrimProblem, trim, trim_advice
+from ..analysis.turn import turn_branch, turn_quantities, turn_trim
 from ..control.maneuver import replay
 from ..control.planner.planner import PlanError, PlannerSettings, plan_altitude_change
 from ..periodic.collocation import Mesh
-from ..plotting import plot_lateral_modes, plot_levelup, plot_mode_shapes, plot_multipliers
+from ..plotting import plot_lateral_modes, plot_levelup, plot_mode_shapes, plot_multipliers, plot_turn_branch
 from ..study.io import check_output_folder
 from ..study.reproduce import reproduce
 from ..study.stages_branches import branch_stage
@@ -39,9 +40,23 @@ def _trim_for(args, ctx):
                     guess_alpha=t.alpha, mesh=mesh, backend=args.backend, raise_on_failure=False) \
             if (mesh != _default_mesh() or args.backend != "compiled") else paper_trim(model, scen,
                                                                                        raise_on_failure=False)
+    if args.case == "turn":
+        speed = scen.trim.level_airspeed_mps if args.speed is None else args.speed
+        return turn_trim(model, math.radians(args.turn_rate_deg_s), speed=speed, altitude=scen.trim.altitude_m,
+                         mesh=mesh, raise_on_failure=False)
     prob = TrimProblem(model, free=("tail_pitch", "frequency"), targets=("mean_airspeed", "mean_climb_rate"),
                        mesh=mesh, backend=args.backend)
     return level_trim(model, scen, speed=args.speed, problem=prob, raise_on_failure=False)
+
+
+def _turn_json(model, r) -> dict:
+    """The ``trim`` object of a turn: the orbit's start, period, parameters and controls, and the turn's means."""
+    q = turn_quantities(model, r)
+    return {"x0": r.x0, "state_names": list(r.orbit.state_names), "period_s": r.period_s, "p": r.p,
+            "param_names": list(r.param_names), "controls": dict(zip(r.control_names, r.u.tolist())),
+            "turn_rate_rad_s": q["turn_rate_rad_s"], "bank_rad": q["bank_rad"], "radius_m": q["radius_m"],
+            "sideslip_rad": q["sideslip_rad"], "horizontal_speed_mps": q["horizontal_speed_mps"],
+            "mean_airspeed_mps": r.means["airspeed"], "periodicity_residual": r.periodicity_residual}
 
 
 def _dof_suffix(ctx) -> str:
@@ -64,6 +79,8 @@ def _cmd_trim(args) -> int:
     data = r.to_json()
     data["case"] = args.case
     data["dof"] = ctx.dof
+    if args.case == "turn" and r.success:
+        data["trim"] = _turn_json(ctx.model, r)
     ctx.write_json(f"trim_{args.case}{_dof_suffix(ctx)}.json", data)
     lines = [trim_line(f"trim {args.case}", r)] + [
         f"  another trim: {o.means['airspeed']:.3f} m/s at tail pitch {math.degrees(o.tail_pitch):.3f} deg"
@@ -177,6 +194,8 @@ def _cmd_reproduce(args) -> int:
 def _cmd_branches(args) -> int:
     """``ornithopter-ocp branches``."""
     ctx = context_of(args)
+    if args.case == "turn":
+        return _turn_branches(args, ctx)
     param = args.parameter or ctx.scenario.branches.parameter
     lo = math.radians(args.from_deg) if args.from_deg is not None else args.from_value
     hi = math.radians(args.to_deg) if args.to_deg is not None else args.to_value
@@ -198,6 +217,31 @@ def _cmd_stabilize(args) -> int:
         print("ornithopter-ocp stabilize: error: " + (res.value.record.describe() if not res.value.success
                                                        else res.data.get("tracking_source", "")), file=sys.stderr)
     return res.exit_code
+
+
+def _turn_branches(args, ctx) -> int:
+    """``branches --case turn``: turns at one speed to the tightest one (``branches_turn.json``, ``.png``)."""
+    speed = ctx.scenario.trim.level_airspeed_mps if args.speed is None else args.speed
+    say = (lambda line: print(line, file=sys.stderr)) if ctx.progress else None
+    res = turn_branch(ctx.model6, speed=speed, max_rate=math.radians(args.max_turn_rate_deg_s),
+                      step=math.radians(args.turn_step_deg_s), altitude=ctx.scenario.trim.altitude_m, progress=say)
+    data = res.to_json()
+    ctx.write_json("branches_turn.json", data)
+    ctx.save_figure(plot_turn_branch(res), "branches_turn.png")
+    t = res.tightest
+    tight = [p for p in res.points if abs(p["turn_rate_rad_s"] - t["rate_lo_rad_s"]) < 1e-12]
+    at = tight[0] if tight else res.points[-1]
+    why = {"fold": "no trim beyond", "bound": f"{t['bound']} at its bound beyond",
+           "range": "the end of the requested range"}[t["reason"]]
+    stable = [p for p in res.points if p["stable"]]
+    lines = [f"turns at {speed:g} m/s -> {ctx.out}: {len(res.points)} turns, the tightest "
+             f"{math.degrees(t['rate_lo_rad_s']):.2f} deg/s ({why}): bank {math.degrees(at['bank_rad']):.1f} deg, "
+             f"radius {at['radius_m']:.2f} m, frequency {at['frequency_hz']:.2f} Hz, largest |mu| "
+             f"{at['max_abs_multiplier']:.4f}",
+             f"  stable from {math.degrees(min(p['turn_rate_rad_s'] for p in stable)):.1f} deg/s" if stable else
+             "  no stable turn in the range"]
+    emit(args, "\n".join(lines), data)
+    return 0 if res.success else 2
 
 
 TRIM_HANDLERS = {"trim": _cmd_trim, "modes": _cmd_modes, "trim-curve": _cmd_trim_curve, "calibrate": _cmd_calibrate,

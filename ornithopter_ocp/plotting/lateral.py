@@ -1,4 +1,4 @@
-"""Figures of six-degree-of-freedom results: the lateral mode shapes and a lateral flight."""
+"""Figures of six-degree-of-freedom results: the lateral mode shapes, a lateral flight, the turn branch."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 
 from .common import plt
 
-__all__ = ["plot_lateral_modes", "plot_lateral_flight"]
+__all__ = ["plot_lateral_modes", "plot_lateral_flight", "plot_turn_branch"]
 
 #: the lateral states of a mode shape, with the characteristic scale used to compare them
 _LATERAL = ("phi", "v", "p", "r")
@@ -96,4 +96,47 @@ def plot_lateral_flight(result, axes=None):
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.tight_layout()
+    return fig
+
+
+def plot_turn_branch(branch, axes=None):
+    """The turn branch: bank angle, flapping frequency and the largest |multiplier| per wingbeat against the turn
+    rate, with the tightest turn marked (and why the family ends there).
+
+    Parameters
+    ----------
+    branch : TurnBranch
+        From :func:`ornithopter_ocp.analysis.turn.turn_branch`.
+    axes : sequence of 3 Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if axes is None:
+        fig, axes = plt().subplots(3, 1, figsize=(6.4, 7.6), sharex=True)
+    fig = axes[0].figure
+    pts = list(branch.points)
+    rate = np.degrees([p["turn_rate_rad_s"] for p in pts])
+    stable = np.array([p["stable"] for p in pts])
+    for ax, y, lab in ((axes[0], np.degrees([p["bank_rad"] for p in pts]), "mean bank [deg]"),
+                       (axes[1], [p["frequency_hz"] for p in pts], "flapping frequency [Hz]"),
+                       (axes[2], [p["max_abs_multiplier"] for p in pts], "max |mu| per wingbeat [-]")):
+        y = np.asarray(y, float)
+        ax.plot(rate, y, "-", color="0.6", lw=0.8)
+        ax.plot(rate[stable], y[stable], "o", ms=4, color="tab:blue", label="stable")
+        ax.plot(rate[~stable], y[~stable], "o", ms=4, mfc="none", color="tab:red", label="unstable")
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    axes[2].axhline(1.0, color="k", lw=0.8, ls=":")
+    t = branch.tightest
+    if t.get("rate_hi_rad_s") is not None:
+        why = f"{t['bound']} reaches its bound" if t.get("bound") else "no trim beyond (fold)" \
+            if t["reason"] == "fold" else "end of the range"
+        for ax in axes:
+            ax.axvspan(math.degrees(t["rate_lo_rad_s"]), math.degrees(t["rate_hi_rad_s"]), color="tab:orange",
+                       alpha=0.4, label=f"tightest turn ({why})" if ax is axes[0] else None)
+    axes[0].legend(fontsize=7, loc="best")
+    axes[0].set_title(f"steady level turns at {branch.speed_mps:g} m/s (coordinated)", fontsize=9)
+    axes[2].set_xlabel("turn rate [deg/s]")
     return fig
