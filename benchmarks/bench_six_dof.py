@@ -6,7 +6,9 @@ Measured in one run on this machine, each against the same quantity of the plana
 * Floquet by collocation condensation (``floquet(model, trim)``, no cross-checks);
 * a first run in a fresh process on an empty compile cache (``ORNITHOPTER_OCP_CACHE`` a new folder): build the
   model, compile its flow and Jacobian at -O0, trim, Floquet;
-* the lateral multipliers against a finite-difference monodromy of independent CVODES re-integrations.
+* the lateral multipliers against a finite-difference monodromy of independent CVODES re-integrations;
+* a coordinated 45 deg/s turn at 8 m/s: from the level trim (continuation in three steps) and warm (re-solved from
+  a turn at 40 deg/s), against the straight 6-DOF trim.
 
 Run as ``python benchmarks/bench_six_dof.py [--repeat 5]`` (about 2 min on 2 cores).
 """
@@ -26,6 +28,7 @@ from _common import header, stats, target_line, timed, write_results
 import ornithopter_ocp as oo
 from ornithopter_ocp.analysis.lateral import fd_monodromy
 from ornithopter_ocp.analysis.scenario import load_scenario
+from ornithopter_ocp.analysis.turn import turn_trim
 from ornithopter_ocp.periodic.floquet import match_nearest
 from ornithopter_ocp.study.stages_trim import paper_trim
 
@@ -91,6 +94,18 @@ def main() -> int:
             out["fd_lateral_error"] = float(np.abs(mu[lat] - fd[lat]).max())
         print(f"  {dof} DOF: warm trim median {out[f'trim_warm_{dof}']['median_s']:.3f} s, Floquet median "
               f"{out[f'floquet_{dof}']['median_s'] * 1e3:.1f} ms")
+    model6 = oo.build_model(dof=6)
+    rate = np.radians(45.0)
+    turn, t_cold = timed(lambda: turn_trim(model6, rate, speed=8.0, altitude=10.5))
+    near = turn_trim(model6, np.radians(40.0), speed=8.0, altitude=10.5)
+    warm = []
+    for _ in range(args.repeat):
+        r, dt = timed(lambda: turn_trim(model6, rate, speed=8.0, altitude=10.5, guess=near))
+        assert r.success
+        warm.append(dt)
+    out["turn_from_level_s"] = t_cold
+    out["turn_warm"] = stats(warm)
+    print(f"  45 deg/s turn: from the level trim {t_cold:.2f} s, warm median {out['turn_warm']['median_s']:.3f} s")
     for dof in (3, 6):
         out[f"first_run_{dof}"] = _first_run(dof)
         print(f"  {dof} DOF first run on an empty compile cache: {out[f'first_run_{dof}']['wall_s']:.1f} s")
@@ -104,6 +119,7 @@ def main() -> int:
         target_line("6-DOF trim, warm (median)", t6, 2.0, " s"),
         target_line("6-DOF Floquet, collocation monodromy (median)", f6, 0.2, " s"),
         target_line("6-DOF first run on an empty compile cache", out["first_run_6"]["wall_s"], 60.0, " s"),
+        target_line("turn trim, warm (median)", out["turn_warm"]["median_s"], 3.0, " s"),
         target_line("lateral multipliers vs finite-difference monodromy", out["fd_lateral_error"], 1e-6, "",
                     rel="<=", fmt=".2g"),
     ]

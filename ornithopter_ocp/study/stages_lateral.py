@@ -1,5 +1,5 @@
-"""The lateral stage: the six-degree-of-freedom Floquet modes of the paper trim, with every cross-check, and the
-same vehicle without its fin (what the fin does to the lateral modes)."""
+"""The six-degree-of-freedom stages: the lateral Floquet modes of the paper trim, with every cross-check, and the
+same vehicle without its fin (what the fin does to the lateral modes); the coordinated turns to the tightest one."""
 
 from __future__ import annotations
 
@@ -9,13 +9,14 @@ from pathlib import Path
 
 from ..analysis.modes import floquet
 from ..core.io import read_json, write_csv
-from ..plotting import plot_lateral_modes
+from ..analysis.turn import turn_branch
+from ..plotting import plot_lateral_modes, plot_turn_branch
 from ..vehicle.dynamics import build_model
 from .context import Stage, StageResult, StudyContext
 from .io import file_sha256
 from .stages_trim import paper_trim
 
-__all__ = ["LATERAL", "report_lines", "mode_rows", "CSV_COLUMNS"]
+__all__ = ["LATERAL", "TURNS", "report_lines", "turn_report_lines", "mode_rows", "CSV_COLUMNS"]
 
 CSV_COLUMNS = ("case", "label", "plane", "abs_multiplier", "arg_multiplier_deg", "period_s", "damping_ratio",
                "time_to_half_s", "time_to_double_s", "branch_energy_share", "fd_difference",
@@ -84,7 +85,7 @@ def report_lines(out) -> list[str]:
     """REPORT.md section: the lateral mode table, what is new and how it was verified."""
     p = Path(out) / "lateral_modes.json"
     if not p.exists():
-        return []
+        return turn_report_lines(out)
     d = read_json(p)
     checks = {c["name"]: c for c in d["checks"]}
     lat = d.get("lateral", {})
@@ -137,7 +138,7 @@ def report_lines(out) -> list[str]:
                   "flapping angle is zero) the spiral's rate is set mainly by the wings' rolling moment due to yaw "
                   "rate against their roll damping, about (g/U) L_r/abs(L_p); the fin's own rolling moments in "
                   "sideslip and yaw (it stands above the hinge line) barely move it.", ""]
-    return lines
+    return lines + turn_report_lines(out)
 
 
 def _load(ctx: StudyContext):
@@ -146,3 +147,43 @@ def _load(ctx: StudyContext):
 
 LATERAL = Stage("lateral", ("trim", "modes"), ("lateral_modes.json", "lateral_modes.csv", "lateral_modes.png"),
                 _lateral, _load)
+
+
+def _turns(ctx: StudyContext) -> StageResult:
+    """Coordinated level turns at the scenario's level airspeed, straight to the tightest, with their stability."""
+    quick = ctx.scenario.quick
+    speed = ctx.scenario.trim.level_airspeed_mps
+    res = turn_branch(ctx.model6, speed=speed, step=math.radians(30.0 if quick else 10.0),
+                      tol=math.radians(2.0 if quick else 0.5), altitude=ctx.scenario.trim.altitude_m)
+    data = res.to_json()
+    ctx.write_json("turns.json", data)
+    ctx.save_figure(plot_turn_branch(res), "turns.png")
+    t = res.tightest
+    summary = (f"turns at {speed:g} m/s -> {ctx.out}: {len(res.points)} turns, the tightest "
+               f"{math.degrees(t['rate_lo_rad_s']):.2f} deg/s ({t['reason']}{', ' + t['bound'] if t['bound'] else ''})")
+    return StageResult("turns", summary, ctx.take_files(), data, res, 0 if res.success else 2)
+
+
+def turn_report_lines(out) -> list[str]:
+    """REPORT.md section: how tight the vehicle turns and where its turns are stable."""
+    p = Path(out) / "turns.json"
+    if not p.exists():
+        return []
+    d = read_json(p)
+    t, pts = d["tightest"], d["points"]
+    at = min(pts, key=lambda q: abs(q["turn_rate_rad_s"] - t["rate_lo_rad_s"]))
+    stable = [q for q in pts if q["stable"]]
+    why = {"bound": f"the {t['bound']} reaching its bound", "fold": "no trim beyond it (a fold)",
+           "range": "the end of the range tried"}[t["reason"]]
+    lines = ["## Turning flight", "",
+             f"Coordinated level turns at {d['speed_mps']:g} m/s (relative periodic orbits of the 6-DOF model, each "
+             "verified by re-integration; `turns.png`): the tightest is "
+             f"{math.degrees(t['rate_lo_rad_s']):.1f} deg/s (bank {math.degrees(at['bank_rad']):.1f} deg, radius "
+             f"{at['radius_m']:.2f} m, frequency {at['frequency_hz']:.2f} Hz), ended by {why}. "
+             + (f"Stable from {math.degrees(min(q['turn_rate_rad_s'] for q in stable)):.0f} deg/s in the steps "
+                "computed (the straight flight's spiral divergence fades as the turn tightens)." if stable else
+                "No turn of the range is stable."), ""]
+    return lines
+
+
+TURNS = Stage("turns", ("trim",), ("turns.json", "turns.png"), _turns, None)
