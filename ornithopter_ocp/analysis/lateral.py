@@ -2,7 +2,8 @@
 
 * Plane: the share of the mode's energy (its eigenvector in the description's characteristic scales, an
   equivalent speed per state) in the longitudinal states (theta, u, w, q) or the lateral ones (phi, v, p, r).
-  (psi too when it is periodic, with a wind). In symmetric flight the two sets decouple exactly, so the share is 1
+  (psi too when it is periodic, with a wind); a mode of a model with servos whose energy lies in the servo
+  states is an ``actuator`` mode (``servo lag``). In symmetric flight the two sets decouple exactly, so the share is 1
   to round-off; a share below
   :data:`PLANE_SHARE` is reported as ``coupled``.
 * Names: longitudinal modes as in the planar analysis (phugoid, short period); lateral oscillatory: Dutch roll
@@ -55,7 +56,8 @@ def mode_plane(mode, description) -> tuple[str, float]:
     """
     e = _energy(mode, description)
     total = sum(e.values()) or 1.0
-    shares = {k: sum(e.get(n, 0.0) for n in names) / total for k, names in PLANES.items()}
+    planes = dict(PLANES, actuator=tuple(n for n in e if n.endswith("_servo")))
+    shares = {k: sum(e.get(n, 0.0) for n in names) / total for k, names in planes.items()}
     plane = max(shares, key=shares.get)
     return (plane if shares[plane] >= PLANE_SHARE else "coupled"), shares[plane]
 
@@ -102,6 +104,11 @@ def label_modes_6(modes, description, longitudinal_labeller) -> list:
                                       f"share {p_share:.3g}")
     for i, (pl, share) in enumerate(planes):
         out[i] = replace(out[i], plane=pl)
+        if pl == "actuator":
+            e_i = _energy(modes[i], description)
+            top = max((n for n in e_i if n.endswith("_servo")), key=e_i.get)
+            out[i] = replace(out[i], label=f"servo lag ({top[:-len('_servo')]})",
+                             label_reason=f"actuator state energy share {share:.3g}")
         if pl == "coupled":
             out[i] = replace(out[i], label="coupled", label_reason=f"largest plane energy share {share:.3g} < "
                                                                    f"{PLANE_SHARE}")

@@ -196,6 +196,7 @@ def _study(sub, fmt):
                         "paper trim, its closed-loop Floquet multipliers, a 1-cosine gust and a tracked manoeuvre "
                         "under model error.")
     _common(st, scenario=True, json_flag=True)
+    _dof(st)
     r = sub.add_parser("reproduce", help="run every stage of the study, writing to --out", formatter_class=fmt,
                        description="Every stage in order, resumable (verified files are skipped), and REPORT.md.")
     _common(r, scenario=True, required_out=False)

@@ -17,6 +17,7 @@ from ..study.io import check_output_folder
 from ..study.reproduce import reproduce
 from ..study.stages_branches import branch_stage
 from ..study.stages_control import stabilize_stage
+from ..study.stages_lateral import stabilize_6dof_stage
 from ..study.stages_modes import compare_with_paper
 from ..study.stages_trim import CALIBRATION, TRIM_CURVE, level_trim, paper_trim, trim_line
 from ..vehicle.file import write_values
@@ -211,7 +212,7 @@ def _cmd_stabilize(args) -> int:
     """``ornithopter-ocp stabilize``: the stage on its own (0: every check passed, 2: a check failed)."""
     check_output_folder(Path(args.out))
     ctx = context_of(args)
-    res = stabilize_stage(ctx)
+    res = stabilize_6dof_stage(ctx) if ctx.dof == 6 else stabilize_stage(ctx)
     emit(args, res.summary, res.data)
     if res.exit_code:
         print("ornithopter-ocp stabilize: error: " + (res.value.record.describe() if not res.value.success

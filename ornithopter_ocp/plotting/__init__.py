@@ -12,7 +12,7 @@ from .common import save_figure
 from .control import plot_stabilize_gain, plot_stabilize_gust, plot_stabilize_multipliers
 from .design import plot_design_map
 from .flight import plot_levelup, plot_trajectory
-from .lateral import plot_lateral_flight, plot_lateral_modes, plot_turn_branch
+from .lateral import plot_lateral_flight, plot_lateral_modes, plot_six_dof_gusts, plot_turn_branch
 from .sensitivity import plot_sensitivity
 from .trim_modes import (
     plot_branches, plot_exponent_continuation, plot_mode_growth, plot_mode_shapes, plot_multipliers, plot_trim_curve)
@@ -20,5 +20,5 @@ from .trim_modes import (
 __all__ = ["plot_sweep_maps", "plot_phase_curves", "plot_mass_properties", "plot_trajectory", "plot_trim_curve",
            "plot_branches", "plot_multipliers", "plot_exponent_continuation", "plot_mode_shapes", "plot_mode_growth",
            "plot_levelup", "plot_stabilize_gain", "plot_stabilize_gust", "plot_stabilize_multipliers",
-           "plot_design_map", "plot_sensitivity", "plot_orbit_branch", "plot_boundary", "plot_lateral_modes", "plot_lateral_flight", "plot_turn_branch",
+           "plot_design_map", "plot_sensitivity", "plot_orbit_branch", "plot_boundary", "plot_lateral_modes", "plot_lateral_flight", "plot_turn_branch", "plot_six_dof_gusts",
            "save_figure"]

@@ -9,7 +9,7 @@ import numpy as np
 
 from .common import plt
 
-__all__ = ["plot_lateral_modes", "plot_lateral_flight", "plot_turn_branch"]
+__all__ = ["plot_lateral_modes", "plot_lateral_flight", "plot_turn_branch", "plot_six_dof_gusts"]
 
 #: the lateral states of a mode shape, with the characteristic scale used to compare them
 _LATERAL = ("phi", "v", "p", "r")
@@ -139,4 +139,41 @@ def plot_turn_branch(branch, axes=None):
     axes[0].legend(fontsize=7, loc="best")
     axes[0].set_title(f"steady level turns at {branch.speed_mps:g} m/s (coordinated)", fontsize=9)
     axes[2].set_xlabel("turn rate [deg/s]")
+    return fig
+
+
+def plot_six_dof_gusts(data, axes=None):
+    """The 6-DOF law's gust responses: altitude, bank and sideslip deviation from the trim orbit, open loop against
+    closed loop, for the vertical and the side gust (one column each; shared rows and scales).
+
+    Parameters
+    ----------
+    data : dict
+        The JSON of a :class:`~ornithopter_ocp.control.stabilize.six_dof.SixDofStabilization` (its ``flights``).
+    axes : 3 x 2 array of Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if axes is None:
+        fig, axes = plt().subplots(3, 2, figsize=(10.0, 7.4), sharex=True, sharey="row")
+    fig = axes[0][0].figure
+    rows = (("z_E", "altitude deviation [m]", lambda x: -x), ("phi", "bank deviation [deg]", np.degrees),
+            ("v", "side velocity [m/s]", lambda x: x))
+    names = list(data["state_names"])
+    for col, gust in enumerate(("vertical", "side")):
+        for mode, style in (("open", "--"), ("closed", "-")):
+            f = data["flights"][f"{gust}_{mode}"]
+            t, x = np.asarray(f["t_s"]), np.asarray(f["x"])
+            for r, (name, lab, conv) in enumerate(rows):
+                i = names.index(name)
+                axes[r][col].plot(t, conv(x[:, i] - x[0, i]), style, lw=0.9, label=f"{mode} loop")
+                axes[r][col].grid(alpha=0.3)
+        axes[0][col].set_title(f"{gust} gust, 1-cosine", fontsize=9)
+        axes[2][col].set_xlabel("time [s]")
+    for r, (_, lab, _) in enumerate(rows):
+        axes[r][0].set_ylabel(lab)
+    axes[0][0].legend(fontsize=8)
+    fig.tight_layout()
     return fig

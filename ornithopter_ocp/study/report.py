@@ -24,6 +24,7 @@ FIGURES = (
     ("modes_growth.png", "Growth of perturbed flight against the multipliers"),
     ("lateral_modes.png", "Lateral Floquet modes in six degrees of freedom (roll subsidence, Dutch roll, spiral)"),
     ("turns.png", "Coordinated level turns to the tightest one: bank, flapping frequency, stability"),
+    ("stabilize_6dof.png", "Six degrees of freedom with servos: vertical and side gusts, open against closed loop"),
     ("sensitivity.png", "How much each physics choice moves the answers"),
     ("simulation.png", "Flight from level flight at the scenario's tail pitch"),
     ("levelup.png", "Level-up: the tail steps replayed and the optimal manoeuvre (paper Fig. 9)"),

@@ -8,15 +8,19 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..analysis.modes import floquet
-from ..core.io import read_json, write_csv
+from ..analysis.trim import TrimProblem
 from ..analysis.turn import turn_branch
-from ..plotting import plot_lateral_modes, plot_turn_branch
+from ..control.stabilize.six_dof import stabilize_six_dof
+from ..core.io import read_json, write_csv
+from ..plotting import plot_lateral_modes, plot_six_dof_gusts, plot_turn_branch
+from ..vehicle.actuated import augment_trim_guess, with_servos
 from ..vehicle.dynamics import build_model
 from .context import Stage, StageResult, StudyContext
 from .io import file_sha256
 from .stages_trim import paper_trim
 
-__all__ = ["LATERAL", "TURNS", "report_lines", "turn_report_lines", "mode_rows", "CSV_COLUMNS"]
+__all__ = ["LATERAL", "TURNS", "STABILIZE_6DOF", "report_lines", "turn_report_lines", "stabilize_report_lines",
+           "stabilize_6dof_stage", "mode_rows", "CSV_COLUMNS"]
 
 CSV_COLUMNS = ("case", "label", "plane", "abs_multiplier", "arg_multiplier_deg", "period_s", "damping_ratio",
                "time_to_half_s", "time_to_double_s", "branch_energy_share", "fd_difference",
@@ -85,7 +89,7 @@ def report_lines(out) -> list[str]:
     """REPORT.md section: the lateral mode table, what is new and how it was verified."""
     p = Path(out) / "lateral_modes.json"
     if not p.exists():
-        return turn_report_lines(out)
+        return turn_report_lines(out) + stabilize_report_lines(out)
     d = read_json(p)
     checks = {c["name"]: c for c in d["checks"]}
     lat = d.get("lateral", {})
@@ -138,7 +142,7 @@ def report_lines(out) -> list[str]:
                   "flapping angle is zero) the spiral's rate is set mainly by the wings' rolling moment due to yaw "
                   "rate against their roll damping, about (g/U) L_r/abs(L_p); the fin's own rolling moments in "
                   "sideslip and yaw (it stands above the hinge line) barely move it.", ""]
-    return lines + turn_report_lines(out)
+    return lines + turn_report_lines(out) + stabilize_report_lines(out)
 
 
 def _load(ctx: StudyContext):
@@ -187,3 +191,61 @@ def turn_report_lines(out) -> list[str]:
 
 
 TURNS = Stage("turns", ("trim",), ("turns.json", "turns.png"), _turns, None)
+
+
+def stabilize_6dof_stage(ctx: StudyContext) -> StageResult:
+    """The 6-DOF stabilisation with servos on the paper trim (``stabilize_6dof.json``, ``stabilize_6dof.png``)."""
+    s = ctx.scenario.stabilize
+    trim6 = paper_trim(ctx.model6, ctx.scenario, search_others=False)
+    plant = with_servos(ctx.model6)
+    prob = TrimProblem(plant, free=trim6.free, targets=tuple(trim6.targets), mesh=trim6.mesh)
+    trim = prob.solve(tuple(trim6.targets.values()), p=trim6.p, tail_pitch=trim6.tail_pitch,
+                      altitude=ctx.scenario.trim.altitude_m, guess=augment_trim_guess(trim6, plant), cold_starts=False)
+    windy = with_servos(build_model(ctx.vehicle, dof=6, wind=True))
+    res = stabilize_six_dof(plant, windy, trim, gust_amplitude=s.gust_amplitude_mps, gust_duration=s.gust_duration_s,
+                            gust_start=s.gust_start_s)
+    data = res.to_json()
+    ctx.write_json("stabilize_6dof.json", data)
+    ctx.save_figure(plot_six_dof_gusts(data), "stabilize_6dof.png")
+    lines = [f"stabilize (6 DOF, servos) -> {ctx.out}: {res.record.describe()}",
+             f"  largest |mu| per wingbeat: open loop {data['max_abs_open_loop_multiplier']:.4f}, closed loop "
+             f"{data['max_abs_closed_loop_multiplier']:.4f} (target < {data['closed_loop_target']:g}); perturbed "
+             f"flight decays {res.decay_per_period:.4f} per beat",
+             f"  largest rate asked of a servo {res.max_commanded_rate:.2f} rad/s (limit {res.servo_rate_limit:.2f})"]
+    for c in data["cases"]:
+        o, cl = c["open_loop"]["max_deviation"], c["closed_loop"]["max_deviation"]
+        lines.append(f"  {c['gust']} gust: altitude {o['altitude_m']:.3f} -> {cl['altitude_m']:.3f} m, bank "
+                     f"{math.degrees(o['bank_rad']):.2f} -> {math.degrees(cl['bank_rad']):.2f} deg, sideslip "
+                     f"{math.degrees(o['sideslip_rad']):.2f} -> {math.degrees(cl['sideslip_rad']):.2f} deg (open -> closed)")
+    return StageResult("stabilize_6dof", "\n".join(lines), ctx.take_files(), data, res, 0 if res.success else 2)
+
+
+def stabilize_report_lines(out) -> list[str]:
+    """REPORT.md section: the 6-DOF closed loop with servos."""
+    p = Path(out) / "stabilize_6dof.json"
+    if not p.exists():
+        return []
+    d = read_json(p)
+    servo = d["law"]["servos"][0]
+    lines = ["## Six degrees of freedom: stabilised with servos", "",
+             "A full-state periodic LQR of the three servo commands (tail pitch, rudder, differential amplitude) on "
+             "the 6-DOF paper trim, the servos in the model (first-order lag "
+             f"{servo['time_constant_s']:g} s, rate limit {servo['rate_limit_deg_s']:g} deg/s): largest |mu| per "
+             f"wingbeat {d['max_abs_open_loop_multiplier']:.4f} open loop, {d['max_abs_closed_loop_multiplier']:.4f} "
+             f"closed loop (target below {d['closed_loop_target']:g}); a perturbed nonlinear closed-loop flight "
+             f"decays {d['decay_per_period']:.4f} per beat; the largest rate the law asks of a servo in the gust "
+             f"flights is {d['max_commanded_tail_rate_rad_s']:.2f} rad/s against {d['servo_rate_limit_rad_s']:.2f} "
+             "(`stabilize_6dof.png`).", "",
+             "| gust | altitude, open / closed [m] | bank, open / closed [deg] | sideslip, open / closed [deg] |",
+             "|---|---|---|---|"]
+    for c in d["cases"]:
+        o, cl = c["open_loop"]["max_deviation"], c["closed_loop"]["max_deviation"]
+        lines.append(f"| {c['gust']} | {o['altitude_m']:.3f} / {cl['altitude_m']:.3f} | "
+                     f"{math.degrees(o['bank_rad']):.2f} / {math.degrees(cl['bank_rad']):.2f} | "
+                     f"{math.degrees(o['sideslip_rad']):.2f} / {math.degrees(cl['sideslip_rad']):.2f} |")
+    return lines + ["", "The altitude and the heading are not fed back (cyclic states): a gust leaves them "
+                        "offset, as in the planar law without its altitude states.", ""]
+
+
+STABILIZE_6DOF = Stage("stabilize_6dof", ("trim", "stabilize"), ("stabilize_6dof.json", "stabilize_6dof.png"),
+                       stabilize_6dof_stage, None)

@@ -145,10 +145,11 @@ def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle
             raise ConfigError(f"{source}: key '{name}' = {v!r}; expected a number in [{lo:g}, {hi:g}] "
                               f"(its bound limits.{limit_key})")
     values = {section: {_field_name(k): (math.radians(v) if k.endswith("_deg") else v) for k, v in table.items()}
-              for section, table in raw.items()}
+              for section, table in raw.items() if section != "servo"}
     sections = {name: cls(**values[name]) for name, cls in _SECTION_CLASSES.items()}
     fin = Fin(**values["fin"]) if "fin" in values else None
-    vehicle = Vehicle(**sections, limits=Limits(_limit_bounds(values, file_bounds)), fin=fin, source=source)
+    vehicle = Vehicle(**sections, limits=Limits(_limit_bounds(values, file_bounds)), fin=fin,
+                      servo=_servo_values(raw.get("servo", {})), source=source)
     total = values["vehicle"]["total_mass"]
     if abs(vehicle.mass - total) > 1e-9 * max(1.0, total):
         raise ConfigError(
@@ -156,6 +157,17 @@ def vehicle_from_dict(data: dict[str, Any], source: str = "<memory>") -> Vehicle
             f"(body + 2 wings + tail = {vehicle.mass!r} kg); expected them to agree"
         )
     return vehicle
+
+
+def _servo_values(table: dict) -> dict:
+    """``[servo]`` in SI: ``<control>_time_constant`` [s] and ``<control>_rate_limit`` [rad/s]."""
+    out = {}
+    for key, v in table.items():
+        if key.endswith("_time_constant_s"):
+            out[key[: -len("_s")]] = float(v)
+        elif key.endswith("_rate_limit_deg_s"):
+            out[key[: -len("_deg_s")]] = math.radians(v)
+    return out
 
 
 def read_config_text(p: Path, kind: str = "vehicle") -> str:

@@ -63,6 +63,11 @@ SCHEMA: dict[str, dict[str, tuple[type, Any, tuple[float, float] | None]]] = {
         "sidewash_gradient": (float, ("range", -1.0, 1.0), None),
         "rudder_effectiveness": (float, ("range", 0.0, 1.0), None),
     },
+    "servo": {
+        f"{c}_{k}": spec for c in ("tail_pitch", "rudder", "flap_differential")
+        for k, spec in (("time_constant_s", (float, "positive", (1e-3, 2.0))),
+                        ("rate_limit_deg_s", (float, "positive", (1.0, 10_000.0))))
+    },
     "air": {
         "density_kg_m3": (float, "positive", (0.01, 2.0)),
         "kinematic_viscosity_m2_s": (float, "positive", (1e-6, 1e-3)),
@@ -89,9 +94,11 @@ SCHEMA: dict[str, dict[str, tuple[type, Any, tuple[float, float] | None]]] = {
 }
 
 #: sections a vehicle file may leave out (the vehicle then has no such part)
-OPTIONAL_SECTIONS = ("fin",)
+OPTIONAL_SECTIONS = ("fin", "servo")
 #: keys a section may leave out (the model then derives them; see the dataclass)
-OPTIONAL_KEYS = {"body": ("roll_radius_of_gyration_m", "yaw_radius_of_gyration_m")}
+OPTIONAL_KEYS = {"body": ("roll_radius_of_gyration_m", "yaw_radius_of_gyration_m"),
+                 "servo": tuple(f"{c}_{k}" for c in ("tail_pitch", "rudder", "flap_differential")
+                                for k in ("time_constant_s", "rate_limit_deg_s"))}
 
 #: [limits] keys that bound the model's parameters/controls: key -> (model name, degrees?)
 LIMIT_KEYS = {

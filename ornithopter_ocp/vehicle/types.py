@@ -185,6 +185,9 @@ class Vehicle:
         Bounds of the tail pitch and the parameters.
     fin : Fin or None
         The vertical fin and rudder (six degrees of freedom only); None: no fin.
+    servo : dict
+        The ``[servo]`` values in SI (``<control>_time_constant`` [s], ``<control>_rate_limit`` [rad/s]); the
+        missing ones take the defaults of :mod:`~ornithopter_ocp.vehicle.servo`.
     source : str
         Where the vehicle was read from.
     """
@@ -197,6 +200,7 @@ class Vehicle:
     flapping: Flapping
     limits: Limits = field(default_factory=Limits)
     fin: Fin | None = None
+    servo: Mapping[str, float] = field(default_factory=dict)
     source: str = field(default="<memory>", compare=False)
 
     @property
