@@ -32,7 +32,8 @@ def climb(planner, h0):
 
 
 def test_schedule_respects_range_rate_limit_and_starts_and_ends_at_trim(climb, paper_trim):
-    s = PlannerSettings()
+    s = climb.settings  # resolved: the rate limit of the vehicle's tail servo
+    assert s.rate_limit == pytest.approx(math.radians(600.0)) and s.rate_scale == pytest.approx(math.radians(30.0))
     d = climb.tail_pitch - paper_trim.tail_pitch
     assert climb.success, climb.record.describe()
     assert np.abs(d).max() <= s.tail_range + 1e-9

@@ -162,7 +162,8 @@ def _levelup(sub, fmt):
                     help="planner collocation intervals per wingbeat")
     lu.add_argument("--degree", type=int, default=_PLAN.degree, help="planner collocation degree")
     lu.add_argument("--delta-range-deg", type=float, default=10.0, help="|tail pitch - trim| bound [deg]")
-    lu.add_argument("--rate-limit-deg-s", type=float, default=30.0, help="|tail pitch rate| bound [deg/s]")
+    lu.add_argument("--rate-limit-deg-s", type=float, default=None, help="|tail pitch rate| bound [deg/s] "
+                    "(default: the vehicle's tail servo, [servo] in the vehicle file: 600 deg/s for the shipped one)")
     lu.add_argument("--free-duration", type=float, nargs="+", default=None, metavar="SECONDS",
                     help="free final time: plan each of these durations (whole wingbeats), keep the cheapest")
 

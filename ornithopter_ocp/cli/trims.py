@@ -157,7 +157,7 @@ def _cmd_levelup(args) -> int:
     steps = [math.degrees(v) for v in lv.replay_steps] if args.replay_steps_deg is None else args.replay_steps_deg
     settings = PlannerSettings(intervals_per_beat=args.intervals_per_beat, degree=args.degree,
                                tail_range=math.radians(args.delta_range_deg),
-                               rate_limit=math.radians(args.rate_limit_deg_s))
+                               rate_limit=None if args.rate_limit_deg_s is None else math.radians(args.rate_limit_deg_s))
     rp = replay(ctx.model, trim, steps_deg=steps, times=lv.step_times_s, duration=duration, target_altitude=target,
                 settings=settings)
     failure = None

@@ -17,6 +17,7 @@ from ..analysis.simulate import simulate
 from ..core.record import Check, SolveRecord
 from ..core.result import Result
 from ..vehicle.tail_schedule import TailSchedule
+from .planner.nlp import DEFAULT_RATE_SCALE
 from .planner.planner import PlanError, PlannerSettings, PlanResult, plan_altitude_change
 
 __all__ = ["ManeuverError", "ManeuverResult", "replay", "plan_cost", "cost_of", "optimal_levelup",
@@ -69,7 +70,9 @@ def plan_cost(t: np.ndarray, delta: np.ndarray, altitude: np.ndarray, delta_trim
     trap = lambda y: float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t))) / H  # noqa: E731
     effort = trap((np.asarray(delta) - delta_trim) ** 2) / settings.tail_range**2
     rate = np.diff(delta) / np.diff(t)
-    rate_term = float(np.sum(rate**2 * np.diff(t))) / H / settings.rate_limit**2
+    scale = settings.rate_scale if settings.rate_scale is not None else (
+        settings.rate_limit if settings.rate_limit is not None else DEFAULT_RATE_SCALE)
+    rate_term = float(np.sum(rate**2 * np.diff(t))) / H / scale**2
     beats = np.arange(1, int(round(H / period)) + 1) * period + t[0]
     h_b = np.interp(beats, t, altitude)
     sign = 1.0 if target >= altitude[0] else -1.0

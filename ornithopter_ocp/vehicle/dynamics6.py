@@ -84,9 +84,34 @@ def describe_6(vehicle: Vehicle, *, wind: bool = False) -> ModelDescription:
 
 @dataclass(frozen=True)
 class Model6(Model):
-    """The vehicle in six degrees of freedom (see :class:`~ornithopter_ocp.vehicle.dynamics.Model` for the
-    attributes; ``mass(t, u, p) -> cg (3), inertia (3 x 3)`` and ``momentum(t, x, u, p) -> linear, angular_origin,
-    cg_inertial`` here take the controls, since the differential amplitude moves the wings)."""
+    """The vehicle in six degrees of freedom (the attributes as :class:`~ornithopter_ocp.vehicle.dynamics.Model`'s;
+    ``mass`` and ``momentum`` here take the controls, since the differential amplitude moves the wings).
+
+    Attributes
+    ----------
+    vehicle : Vehicle
+        The vehicle it was built from.
+    rhs, flow, aero, outputs : casadi.Function
+        ``rhs(t, x, u, p) -> xdot``; ``flow(t, x, u, p) -> xdot, y``; ``aero(t, x, u, p) -> force (3), moment (3),
+        wing_power, tail_alpha, fin_alpha`` (body axes, about the hinge); ``outputs(t, x, u, p)`` by name.
+    mass : casadi.Function
+        ``mass(t, u, p) -> cg (3), inertia (3 x 3)`` of the system about its mass centre, body axes.
+    momentum : casadi.Function
+        ``momentum(t, x, u, p) -> linear, angular_origin, cg_inertial`` (inertial axes; angular momentum about the
+        inertial origin).
+    default_p, default_u : ndarray
+        The vehicle file's parameters and zero controls (SI).
+    schedule : FlappingSchedule
+        The flapping waveform of both wings.
+    state_names, state_units, param_names, param_units : tuple of str
+        Names and units (states ``x_E, y_E, z_E, phi, theta, psi, u, v, w, p, q, r``).
+    options : dict
+        Build options (``dof`` 6).
+    description : ModelDescription
+        States, controls, parameters, outputs, cyclic states (x_E, y_E, z_E, psi) and the period.
+    cache : dict
+        Built Functions and problems of this model.
+    """
 
     @property
     def dof(self) -> int:

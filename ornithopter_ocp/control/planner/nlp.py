@@ -14,7 +14,7 @@ beat. Equations: collocation, continuity, start (y(0) = 0), end (periodic states
 the altitude at the target), overshoot ``s_k >= sign (h_k - h_target)``; bounds on the tail pitch, its
 rate per beat and the envelope states. The objective is of order 1 (every term divided by its scale):
 
-    J = mean((delta - delta_trim)^2) / tail_range^2 + rate_weight * mean(delta')^2 / rate_limit^2
+    J = mean((delta - delta_trim)^2) / tail_range^2 + rate_weight * mean(delta')^2 / rate_scale^2
         + overshoot_weight * mean(s^2) / altitude_scale^2
 
 Its Hessian is constant (the Gauss-Newton Hessian of the Lagrangian: the constraints' curvature is
@@ -25,15 +25,19 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
 import scipy.sparse as sps
 
 from ...periodic.collocation import Mesh, coefficients, collocation_points, interpolate_nodes
+from ...vehicle.servo import servo_of
 
-__all__ = ["PlannerSettings", "PlannerNlp"]
+__all__ = ["PlannerSettings", "PlannerNlp", "DEFAULT_RATE_SCALE"]
+
+#: the default rate scale of the objective [rad/s]
+DEFAULT_RATE_SCALE = math.radians(30.0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -46,8 +50,12 @@ class PlannerSettings:
         Collocation mesh of the deviation per wingbeat.
     tail_range : float
         Largest |delta - delta_trim| [rad] (also the effort scale).
-    rate_limit : float
-        Largest |d delta / dt| [rad/s] (also the rate scale).
+    rate_limit : float, optional
+        Largest |d delta / dt| [rad/s]; by default the vehicle's tail servo's (``[servo]``, one actuator model for
+        every controller: :mod:`~ornithopter_ocp.vehicle.servo`).
+    rate_scale : float, optional
+        The rate the objective's rate term counts as one [rad/s]; by default an explicit ``rate_limit`` (the
+        behaviour of earlier versions), else 30 deg/s.
     altitude_scale : float
         Overshoot scale [m].
     rate_weight, overshoot_weight : float
@@ -57,7 +65,8 @@ class PlannerSettings:
     intervals_per_beat: int = 10
     degree: int = 4
     tail_range: float = math.radians(10.0)
-    rate_limit: float = math.radians(30.0)
+    rate_limit: float | None = None
+    rate_scale: float | None = None
     altitude_scale: float = 0.1
     rate_weight: float = 3.0
     overshoot_weight: float = 1.0
@@ -67,8 +76,10 @@ class PlannerSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 64:
                 raise ValueError(f"PlannerSettings.{name} = {v!r}; expected an integer in [1, 64]")
-        for name in ("tail_range", "rate_limit", "altitude_scale"):
+        for name in ("tail_range", "rate_limit", "rate_scale", "altitude_scale"):
             v = getattr(self, name)
+            if v is None and name in ("rate_limit", "rate_scale"):
+                continue
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"PlannerSettings.{name} = {v!r}; expected a finite number > 0")
         for name in ("rate_weight", "overshoot_weight"):
@@ -80,6 +91,19 @@ class PlannerSettings:
     def mesh(self) -> Mesh:
         """The per-beat mesh."""
         return Mesh(self.intervals_per_beat, self.degree)
+
+    def for_vehicle(self, vehicle) -> "PlannerSettings":
+        """These settings with the rate limit and scale resolved for a vehicle (see the parameters).
+
+        Parameters
+        ----------
+        vehicle : Vehicle
+            Its tail servo gives the default rate limit.
+        """
+        limit = self.rate_limit if self.rate_limit is not None else servo_of(vehicle, "tail_pitch").rate_limit
+        scale = self.rate_scale if self.rate_scale is not None else (
+            self.rate_limit if self.rate_limit is not None else DEFAULT_RATE_SCALE)
+        return replace(self, rate_limit=float(limit), rate_scale=float(scale))
 
 
 def _node_matrices(n_int: int, degree: int, scheme: str = "legendre"):
@@ -173,6 +197,7 @@ class PlannerNlp:
 
     def __init__(self, model, trim, beats: int, settings: PlannerSettings, breaks=None):
         t0 = time.perf_counter()
+        settings = settings.for_vehicle(model.vehicle)
         self.model, self.trim, self.beats, self.settings = model, trim, int(beats), settings
         self.T, self.dtrim = trim.period_s, trim.tail_pitch
         self._grid(breaks)
@@ -288,7 +313,7 @@ class PlannerNlp:
         effort = sum(dk[k] ** 2 + dk[k] * dk[k + 1] + dk[k + 1] ** 2 for k in range(self.beats)) / (3 * self.beats)
         rate = ca.sumsqr((knots[1:] - knots[:-1]) / T) / self.beats
         over = ca.sumsqr(slack) / self.beats
-        self.f = (effort / sg.tail_range**2 + sg.rate_weight * rate / sg.rate_limit**2
+        self.f = (effort / sg.tail_range**2 + sg.rate_weight * rate / sg.rate_scale**2
                   + sg.overshoot_weight * over / sg.altitude_scale**2)
         # the objective's scale is a parameter: each solve divides J by its value at the start, so that IPOPT
         # sees an objective of order 1 (measured: 9-10 iterations against 14-16 unscaled)

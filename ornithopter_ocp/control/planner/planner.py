@@ -74,6 +74,7 @@ class Planner:
         if isinstance(beats, bool) or not isinstance(beats, (int, np.integer)) or not 1 <= beats <= 4000:
             raise ValueError(f"beats = {beats!r}; expected an integer number of wingbeats in [1, 4000]")
         t0 = time.perf_counter()
+        settings = settings.for_vehicle(model.vehicle)  # the rate limit of the vehicle's tail servo by default
         self.nlp = nlp = PlannerNlp(model, trim, int(beats), settings)
         self.g_fun, self.jacobian = constraints_with_jacobian(nlp, model.compiled_jacobian().function)
         g = self.g_fun(nlp.z, nlp.par)
@@ -141,7 +142,7 @@ class Planner:
         # effort (trapezoid of the squares) and rate of the free knots, with the objective's weights
         H = np.eye(B - 1) * (2.0 / 3.0) / s.tail_range**2 / B
         Dm = (np.eye(B + 1, k=1) - np.eye(B + 1))[:B, :][:, 1:B] / self.trim.period_s
-        H = H + s.rate_weight * (Dm.T @ Dm) / s.rate_limit**2 / B
+        H = H + s.rate_weight * (Dm.T @ Dm) / s.rate_scale**2 / B
         K = np.block([[H, C.T], [C, np.zeros((len(rows), len(rows)))]])
         v = np.linalg.lstsq(K, np.concatenate([np.zeros(B - 1), rhs]), rcond=None)[0][:B - 1]
         knots = nlp.dtrim + np.concatenate([[0.0], v, [0.0]])

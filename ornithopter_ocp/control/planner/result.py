@@ -112,6 +112,7 @@ class PlanResult(Result):
                 "settings": {"intervals_per_beat": s.intervals_per_beat, "degree": s.degree,
                              "tail_range_deg": math.degrees(s.tail_range), "rate_limit_deg_s": math.degrees(s.rate_limit),
                              "tail_range_rad": s.tail_range, "rate_limit_rad_s": s.rate_limit,
+                             "rate_scale_rad_s": s.rate_scale,
                              "altitude_scale_m": s.altitude_scale, "rate_weight": s.rate_weight,
                              "overshoot_weight": s.overshoot_weight}, **dict(self.info)}
 
@@ -129,6 +130,8 @@ class PlanResult(Result):
         settings = PlannerSettings(intervals_per_beat=int(st["intervals_per_beat"]), degree=int(st["degree"]),
                                    tail_range=float(st.get("tail_range_rad", math.radians(st["tail_range_deg"]))),
                                    rate_limit=float(st.get("rate_limit_rad_s", math.radians(st["rate_limit_deg_s"]))),
+                                   rate_scale=float(st.get("rate_scale_rad_s", st.get("rate_limit_rad_s",
+                                                                                      math.radians(st["rate_limit_deg_s"])))),
                                    altitude_scale=float(st["altitude_scale_m"]), rate_weight=float(st["rate_weight"]),
                                    overshoot_weight=float(st["overshoot_weight"]))
         a = lambda k: np.asarray(d[k], float)  # noqa: E731
