@@ -167,7 +167,7 @@ def fd_monodromy(model, trim, *, step: float = 1e-4, rtol: float = 1e-13, atol: 
 
 
 def _averaged_lateral(vmesh, A_nodes, description, frequency: float) -> dict:
-    names = PLANES["lateral"]
+    names = tuple(n for n in PLANES["lateral"] if n in description.periodic_states)  # psi only with a wind
     idx = description.indices("states", names)
     A = A_nodes[vmesh.collocation_index()]
     avg = np.tensordot(vmesh.quadrature_weights(), A, axes=1)[np.ix_(idx, idx)]

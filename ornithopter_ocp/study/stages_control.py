@@ -20,6 +20,7 @@ from ..control.stabilize.lqr import StabilizationError
 from ..control.stabilize.stabilization import stabilize
 from ..core.io import read_json
 from ..plotting.control import plot_stabilize_gain, plot_stabilize_gust, plot_stabilize_multipliers
+from ..vehicle.servo import servo_of
 from ..vehicle.tail_schedule import TailSchedule
 from .context import Stage, StageResult, StudyContext
 from .stages_trim import paper_trim
@@ -94,6 +95,18 @@ def _summary(res, source: str) -> str:
     return "\n".join(lines)
 
 
+def _servo_rates(ctx: StudyContext, data: dict) -> dict:
+    """The largest tail-pitch rate of the closed-loop gust flight against the vehicle's tail servo rate limit."""
+    fl = data.get("gust", {}).get("flights", {}).get("closed_loop")
+    limit = servo_of(ctx.vehicle, "tail_pitch").rate_limit
+    if not fl:
+        return {"servo_rate_limit_rad_s": limit}
+    t, u = np.asarray(fl["t_s"], float), np.asarray(fl["tail_pitch_rad"], float)
+    rate = float(np.abs(np.diff(u) / np.diff(t)).max()) if t.size > 1 else 0.0
+    return {"max_commanded_tail_rate_rad_s": rate, "servo_rate_limit_rad_s": limit,
+            "within_servo_rate_limit": bool(rate <= limit)}
+
+
 def stabilize_stage(ctx: StudyContext) -> StageResult:
     """Run :func:`~ornithopter_ocp.control.stabilize.stabilization.stabilize` on the paper trim; write ``stabilize.json`` and
     the figures ``stabilize_gain.png``, ``stabilize_multipliers.png``, ``stabilize_gust.png``."""
@@ -113,12 +126,16 @@ def stabilize_stage(ctx: StudyContext) -> StageResult:
         bar.close()
     data = res.to_json()
     data["tracking_source"] = source
+    data.update(_servo_rates(ctx, data))
     ctx.write_json("stabilize.json", data)
     ctx.save_figure(plot_stabilize_gain(data), "stabilize_gain.png")
     ctx.save_figure(plot_stabilize_multipliers(data), "stabilize_multipliers.png")
     ctx.save_figure(plot_stabilize_gust(data), "stabilize_gust.png")
     ok = res.success and schedule is not None
-    summary = f"stabilize -> {ctx.out}\n" + _summary(res, source)
+    summary = f"stabilize -> {ctx.out}\n" + _summary(res, source) + (
+        f"\n  largest tail rate the law commands in the gust {data['max_commanded_tail_rate_rad_s']:.2f} rad/s, the "
+        f"tail servo's limit {data['servo_rate_limit_rad_s']:.2f} rad/s"
+        f"{'' if data['within_servo_rate_limit'] else ' (BEYOND it: this law has no servo in its model; stabilize --dof 6 has)'}")
     return StageResult("stabilize", summary, ctx.take_files(), data, res, 0 if ok else 2)
 
 
@@ -156,7 +173,12 @@ def report_lines(out) -> list[str]:
              f"{math.degrees(g['max_tail_deviation_rad']):.2f} deg | "
              f"{target('gust_tail_deviation_rad', lambda v: f'<= {math.degrees(v):g} deg')} |",
              f"| gust: pitch range open / closed loop | {math.degrees(g['open_loop_pitch_range_rad']):.2f} / "
-             f"{math.degrees(g['closed_loop_pitch_range_rad']):.2f} deg | |", ""]
+             f"{math.degrees(g['closed_loop_pitch_range_rad']):.2f} deg | |"]
+    if "max_commanded_tail_rate_rad_s" in d:
+        lines.append(f"| gust: largest tail rate commanded / the tail servo's limit | "
+                     f"{d['max_commanded_tail_rate_rad_s']:.2f} / {d['servo_rate_limit_rad_s']:.2f} rad/s | "
+                     f"{'within' if d['within_servo_rate_limit'] else 'BEYOND the limit: this law has no servo in its model (the 6-DOF law, stabilize --dof 6, has)'} |")
+    lines.append("")
     tr = d.get("tracking")
     if tr:
         tw = tr.get("weights", {})
