@@ -136,22 +136,6 @@ class Model6(Model):
         out = {"x_E": float(x_e), "y_E": 0.0, "z_E": -float(altitude), "psi": 0.0}
         return {k: v for k, v in out.items() if k in self.description.cyclic}
 
-    def u_from(self, values=None, **kwargs) -> np.ndarray:
-        """Control vector from the defaults (zero) overridden by name -> value (SI, radians).
-
-        Parameters
-        ----------
-        values : mapping of str to float, optional
-            Control name -> value; keyword arguments add more.
-        """
-        vals = dict(values or {}, **kwargs)
-        for name, v in vals.items():
-            if name not in self.control_names:
-                raise KeyError(f"unknown control {name!r}; expected one of {list(self.control_names)}")
-            if not np.isfinite(v):
-                raise ValueError(f"control {name} = {v!r}; expected a finite number")
-        return self.description.vector("controls", vals, self.default_u)
-
 
 def embed_planar(x3, model6) -> np.ndarray:
     """A longitudinal state (x_E, z_E, theta, u, w, q) as a 6-DOF state with the lateral states zero.

@@ -197,13 +197,33 @@ class Model(CompiledDerivatives):
         ValueError
             On a non-finite value.
         """
+        return self._named("params", "parameter", self.param_names, self.default_p, values, kwargs)
+
+    def u_from(self, values: Mapping[str, float] | None = None, **kwargs: float) -> np.ndarray:
+        """Control vector from the defaults overridden by a name -> value mapping (SI, radians).
+
+        Parameters
+        ----------
+        values : mapping of str to float, optional
+            Control name -> value (SI, radians); keyword arguments add more.
+
+        Raises
+        ------
+        KeyError
+            On a name that is not in :attr:`control_names`.
+        ValueError
+            On a non-finite value.
+        """
+        return self._named("controls", "control", self.control_names, self.default_u, values, kwargs)
+
+    def _named(self, kind: str, what: str, names, defaults, values, kwargs) -> np.ndarray:
         vals = dict(values or {}, **kwargs)
         for name, v in vals.items():
-            if name not in self.param_names:
-                raise KeyError(f"unknown parameter {name!r}; expected one of {list(self.param_names)}")
+            if name not in names:
+                raise KeyError(f"unknown {what} {name!r}; expected one of {list(names)}")
             if not np.isfinite(v):
-                raise ValueError(f"parameter {name} = {v!r}; expected a finite number")
-        return self.description.vector("params", vals, self.default_p)
+                raise ValueError(f"{what} {name} = {v!r}; expected a finite number")
+        return self.description.vector(kind, vals, defaults)
 
     def p_dict(self, p) -> dict[str, float]:
         """Name -> value of a parameter vector.

@@ -17,23 +17,14 @@ import numpy as np
 
 from ...core.interrupts import interruptible
 from ...periodic.collocation import interpolate_nodes
+from .law import Gust
 
 __all__ = ["SideGust", "VerticalGust", "FullStateFlight", "fly_full_state"]
 
 
-@dataclass(frozen=True)
-class _Gust:
-    amplitude: float
-    duration: float
-    start: float
-
-    def __post_init__(self) -> None:
-        for name in ("amplitude", "duration", "start"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v)):
-                raise ValueError(f"{type(self).__name__}.{name} = {v!r}; expected a finite number (SI)")
-        if self.duration <= 0:
-            raise ValueError(f"{type(self).__name__}.duration = {self.duration!r}; expected a time > 0 [s]")
+class _Gust(Gust):
+    """A 1-cosine gust (the planar law's :class:`~ornithopter_ocp.control.stabilize.law.Gust`: its fields and
+    checks), in three components."""
 
     def shape(self, t) -> np.ndarray:
         s = (np.asarray(t, float) - self.start) / self.duration
