@@ -153,7 +153,7 @@ class StageOcp:
         sg = nlp.settings
         dk = delta - nlp.dtrim
         obj = ((1 - inner) * ((dk ** 2 + dk * (dk + r_new) + (dk + r_new) ** 2) / 3 / sg.tail_range ** 2
-                              + sg.rate_weight * (r_new / nlp.T) ** 2 / sg.rate_limit ** 2)
+                              + sg.rate_weight * (r_new / nlp.T) ** 2 / sg.rate_scale ** 2)
                + over * sg.overshoot_weight * slack ** 2 / sg.altitude_scale ** 2) / self.B
         return x, u, par, dat, F, path, obj
 

@@ -303,6 +303,8 @@ def turn_branch(model, *, speed: float, max_rate: float = math.radians(180.0), s
     for name, v in (("max_rate", max_rate), ("step", step), ("tol", tol)):
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"{name} = {v!r}; expected a finite turn rate > 0 [rad/s]")
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed = {speed!r}; expected a finite airspeed > 0 [m/s]")
     prob = turn_problem(model)
     say = progress or (lambda line: None)
     with interruptible():

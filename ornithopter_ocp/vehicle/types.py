@@ -222,7 +222,9 @@ class Vehicle:
         changes = {}
         for name, value in sections.items():
             current = getattr(self, name)
-            if isinstance(value, dict):
+            if isinstance(value, dict) and isinstance(current, Mapping):  # a table of values (the servos)
+                changes[name] = {**current, **value}
+            elif isinstance(value, dict):
                 changes[name] = dataclasses.replace(current, **value)
             else:
                 changes[name] = value

@@ -140,6 +140,20 @@ def reduced_jacobians(model, trim, states, controls) -> tuple[np.ndarray, np.nda
     return A[:, rows][:, :, rows], B[:, rows][:, :, cols]
 
 
+def _sweep_change(Phi, G, W, P0) -> float:
+    """Relative change of P(0) over one more backward period of the sampled Riccati recursion from P(T) = P(0):
+    how periodic the solution is."""
+    nx = Phi.shape[1]
+    P = P0.copy()
+    for k in range(Phi.shape[0] - 1, -1, -1):
+        Qk, Sk, Rk = W[k][:nx, :nx], W[k][:nx, nx:], W[k][nx:, nx:]
+        PG = P @ G[k]
+        L = np.linalg.solve(Rk + G[k].T @ PG, PG.T @ Phi[k] + Sk.T)
+        P = Qk + Phi[k].T @ P @ Phi[k] - (Phi[k].T @ PG + Sk) @ L
+        P = 0.5 * (P + P.T)
+    return float(np.abs(P - P0).max() / np.abs(P0).max())
+
+
 def _weights(states, controls, max_deviation, max_command):
     dev = dict(FULL_STATE_MAX_DEVIATIONS, **dict(max_deviation or {}))
     cmd = dict(MAX_COMMAND, **dict(max_command or {}))
@@ -199,10 +213,10 @@ def full_state_lqr(model, trim, *, max_deviation=None, max_command=None) -> Full
     for k in range(n):
         Md = (Phi[k] + G[k] @ Kd[k]) @ Md
     ms = np.linalg.eigvals(Md)
-    periodicity = float(np.abs(Pd[0] - Pd[-1]).max() / np.abs(Pd).max())
+    periodicity = _sweep_change(Phi, G, W, Pd[0])
     checks = (Check(name="riccati_periodicity", value=periodicity if d_conv else math.nan, tolerance=1e-9,
-                    description=f"max |P(0) - P(T)| / max |P| of the sampled system's periodic Riccati solution "
-                                f"({sweeps} backward periods)"),
+                    description=f"max |P(0) after one more backward period - P(0)| / max |P(0)| of the sampled "
+                                f"system's periodic Riccati solution (converged in {sweeps} backward periods)"),
               Check(name="multiplier_agreement", value=match_distance(mc, ms), tolerance=2e-2,
                     description="max |mu(state fed back continuously) - mu(state sampled at the interval starts)| "
                                 "of the closed loop (the same held gains; O(h))"))

@@ -185,14 +185,15 @@ def fly_full_state(model, trim, law, duration: float, *, wind=None, x0=None, ste
             f3, c3 = stage(k1, x + 0.5 * h * f2)
             f4, c4 = stage(k2, x + h * f3)
             C[i] = c1
-            for cc, xx, ff in ((c1, x, f1), (c2, x + 0.5 * h * f1, f2), (c4, x + h * f3, f4)):
+            for cc, xx, ff in ((c1, x, f1), (c2, x + 0.5 * h * f1, f2), (c3, x + 0.5 * h * f2, f3),
+                               (c4, x + h * f3, f4)):
                 max_cmd_rate = np.maximum(max_cmd_rate, np.abs(cc - xx[pos_idx]) / tau)
                 max_servo_rate = np.maximum(max_servo_rate, np.abs(ff[pos_idx]))
             x = x + h / 6.0 * (f1 + 2 * f2 + 2 * f3 + f4)
             X[i + 1] = x
         C[n] = stage(2 * n, x)[1]
     t = h * np.arange(n + 1)
-    dev, final = _deviations(model, trim, t, X)
+    dev, final = _deviations(model, trim, t, X, W[:, ::2])
     info = {"gust": wind.to_json() if hasattr(wind, "to_json") else None,
             "law": "full-state periodic LQR" if law is not None else "open loop (trim commands held)",
             "method": f"RK4, {steps_per_period} steps per wingbeat, law, servos and wind at every stage"}
@@ -202,19 +203,32 @@ def fly_full_state(model, trim, law, duration: float, *, wind=None, x0=None, ste
                            final=final, info=info)
 
 
-def _deviations(model, trim, t, X) -> tuple[dict, dict]:
-    """Largest and final deviations from the trim orbit (the reference at the same phase)."""
+def _dcm(phi, theta, psi) -> np.ndarray:
+    """Body -> inertial rotation of Euler 3-2-1 angles (numbers)."""
+    cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
+    return np.array([[ct * cp, sf * st * cp - cf * sp, cf * st * cp + sf * sp],
+                     [ct * sp, sf * st * sp + cf * cp, cf * st * sp - sf * cp],
+                     [-st, sf * ct, cf * ct]])
+
+
+def _deviations(model, trim, t, X, wind) -> tuple[dict, dict]:
+    """Largest and final deviations from the trim orbit (the reference at the same phase; the trim is level, so its
+    altitude repeats every beat). Airspeed and sideslip are relative to the air (the wind (3, n) at the samples)."""
     d = model.description
     names = list(trim.orbit.state_names)
     ref = interpolate_nodes(trim.mesh, trim.X, np.mod(t, trim.period_s) / trim.period_s)  # (nx, n)
     ix = {n: d.index("states", n) for n in ("z_E", "phi", "theta", "psi", "u", "v", "w")}
     ir = {n: names.index(n) for n in ix}
-    V = np.sqrt(X[:, ix["u"]] ** 2 + X[:, ix["v"]] ** 2 + X[:, ix["w"]] ** 2)
+    air = np.stack([X[:, ix["u"]], X[:, ix["v"]], X[:, ix["w"]]])
+    for k in range(t.size):  # body-axis velocity through the air: v - C^T wind
+        if np.any(wind[:, k]):
+            air[:, k] -= _dcm(X[k, ix["phi"]], X[k, ix["theta"]], X[k, ix["psi"]]).T @ wind[:, k]
+    V = np.sqrt((air**2).sum(axis=0))
     Vr = np.sqrt(ref[ir["u"]] ** 2 + ref[ir["v"]] ** 2 + ref[ir["w"]] ** 2)
     series = {"altitude_m": -(X[:, ix["z_E"]] - ref[ir["z_E"]]), "bank_rad": X[:, ix["phi"]] - ref[ir["phi"]],
               "pitch_rad": X[:, ix["theta"]] - ref[ir["theta"]],
               "heading_rad": X[:, ix["psi"]] - X[0, ix["psi"]],
-              "sideslip_rad": np.arcsin(np.clip(X[:, ix["v"]] / V, -1, 1)) - np.arcsin(np.clip(ref[ir["v"]] / Vr, -1, 1)),
+              "sideslip_rad": np.arcsin(np.clip(air[1] / V, -1, 1)) - np.arcsin(np.clip(ref[ir["v"]] / Vr, -1, 1)),
               "airspeed_mps": V - Vr}
     dev = {k: float(np.max(np.abs(v))) for k, v in series.items()}
     final = {k: float(v[-1]) for k, v in series.items()}

@@ -60,7 +60,7 @@ class SixDofStabilization(Result):
     @property
     def max_commanded_rate(self) -> float:
         """The largest rate the law asked of any servo over the gust flights [rad/s]."""
-        return max(max(f.max_commanded_rate.values()) for k, f in self.flights.items() if k.endswith("_closed"))
+        return max(max(self.flights[f"{g}_closed"].max_commanded_rate.values()) for g in ("vertical", "side"))
 
     def json_fields(self) -> dict:
         """``closed_loop_multipliers``, ``open_loop_multipliers`` ([re, im]), ``max_commanded_tail_rate_rad_s``,
@@ -80,7 +80,8 @@ class SixDofStabilization(Result):
                 "max_abs_closed_loop_multiplier": self.law.max_abs_closed_loop,
                 "max_abs_open_loop_multiplier": float(np.abs(self.law.open_loop_multipliers).max()),
                 "closed_loop_target": CLOSED_LOOP_TARGET,
-                "max_commanded_tail_rate_rad_s": self.max_commanded_rate,
+                "max_commanded_tail_rate_rad_s": self.max_commanded_rate,  # the issue's name: any control's
+                "max_commanded_servo_rate_rad_s": self.max_commanded_rate,
                 "servo_rate_limit_rad_s": self.servo_rate_limit, "decay_per_period": self.decay_per_period,
                 "cases": cases, "law": self.law.to_json(), "record": self.record.to_json(),
                 "flights": {k: f.to_json() for k, f in self.flights.items()}}
@@ -135,7 +136,7 @@ def stabilize_six_dof(model_servo, model_servo_wind, trim, *, gust_amplitude: fl
     flights["perturbed_closed"] = pert
     decay = _decay(pert, trim.period_s)
     rate_limit = min(s.rate_limit for s in law.servos)
-    max_rate = max(max(f.max_commanded_rate.values()) for k, f in flights.items() if k.endswith("_closed"))
+    max_rate = max(max(flights[f"{g}_closed"].max_commanded_rate.values()) for g in ("vertical", "side"))
     checks = law.record.checks + (
         Check(name="closed_loop_multipliers", value=law.max_abs_closed_loop, tolerance=CLOSED_LOOP_TARGET,
               description="largest |multiplier| per wingbeat of the closed loop (linearisation)"),
