@@ -67,6 +67,7 @@ def test_lateral_modes_are_named_from_their_eigenvectors(modes6, m6):
         assert plane == m.plane and share > 1 - 1e-9  # the planes decouple exactly in symmetric flight
 
 
+@pytest.mark.slow  # about 6 s (the default run checks it through modes --dof 6's JSON in the slow test too)
 def test_lateral_multipliers_agree_with_a_finite_difference_monodromy(m6, trim6, modes6):
     """Central differences of independent CVODES re-integrations (BDF, SX right-hand side) against the
     collocation monodromy: the issue's 1e-6."""
@@ -77,6 +78,7 @@ def test_lateral_multipliers_agree_with_a_finite_difference_monodromy(m6, trim6,
     assert np.abs(mu[lat] - fd[lat]).max() < 1e-6
 
 
+@pytest.mark.slow  # about 4 s
 def test_without_a_fin_the_spiral_still_diverges(vehicle, scenario):
     """Without dihedral the spiral diverges at about (g/U) L_r/|L_p| whatever the fin does; the fin is what
     damps the Dutch roll (checked on the SX backend: no compile)."""

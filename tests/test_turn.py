@@ -88,6 +88,7 @@ def test_bad_turn_inputs_are_refused(m6):
         turn_trim(planar, RATE, speed=8.0)
 
 
+@pytest.mark.slow  # about 9 s
 def test_turn_branch_reaches_the_tightest_turn_and_says_why(m6):
     """At 8 m/s the family of coordinated turns ends where the flapping frequency would pass its 20 Hz bound; the
     straight flight's spiral divergence is gone in the tighter turns."""
