@@ -67,7 +67,7 @@ def test_lateral_modes_are_named_from_their_eigenvectors(modes6, m6):
         assert plane == m.plane and share > 1 - 1e-9  # the planes decouple exactly in symmetric flight
 
 
-@pytest.mark.slow  # about 6 s (the default run checks it through modes --dof 6's JSON in the slow test too)
+@pytest.mark.slow  # about 6 s (the slow modes --dof 6 test checks the same agreement through its JSON)
 def test_lateral_multipliers_agree_with_a_finite_difference_monodromy(m6, trim6, modes6):
     """Central differences of independent CVODES re-integrations (BDF, SX right-hand side) against the
     collocation monodromy: the issue's 1e-6."""
