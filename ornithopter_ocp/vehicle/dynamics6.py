@@ -16,7 +16,7 @@ import numpy as np
 from ..core.codegen import function_key
 from ..core.model import ModelDescription, PeriodSpec, Variable
 from .aero.common import strips_of
-from .model import Model, describe, reference_speed
+from .model import Model, describe
 from .equations import PARAM_NAMES, PARAM_UNITS
 from .equations6 import OUTPUT_NAMES_6, STATE_NAMES_6, STATE_UNITS_6, control_names_6, flight_functions_6
 from .file import Vehicle
@@ -53,7 +53,6 @@ def describe_6(vehicle: Vehicle, *, wind: bool = False) -> ModelDescription:
     """
     d3 = describe(vehicle)
     by = {v.name: v for v in d3.states}
-    U = reference_speed(vehicle)
     ang, rate = by["theta"], by["q"]
     lateral = {
         "y_E": Variable(name="y_E", unit="m", description="lateral position of the hinge (right +)"),
@@ -75,7 +74,6 @@ def describe_6(vehicle: Vehicle, *, wind: bool = False) -> ModelDescription:
     for c in ("x", "y", "z"):
         ctl[f"wind_{c}"] = Variable(name=f"wind_{c}", unit="m/s", description=f"wind velocity, inertial {c}")
     controls = tuple(ctl[n] for n in control_names_6(vehicle, wind))
-    del U
     # with a wind the heading matters (a headwind turned is a crosswind): psi is then a periodic state
     cyclic = ("x_E", "y_E", "z_E") if wind else ("x_E", "y_E", "z_E", "psi")
     return ModelDescription(states=states, controls=controls, params=d3.params, outputs=d3.outputs + _OUTPUTS_LATERAL,
