@@ -125,3 +125,12 @@ def test_a_diverged_simulation_is_not_a_success():
     bad = sim(bad_x)
     assert good.success and good.accuracy == {"finite": 0.0}
     assert not bad.success and bad.accuracy == {"finite": 1.0} and "finite" in bad.message
+
+
+def test_results_have_a_one_line_repr_and_trims_named_parameters(paper_trim):
+    """``repr`` is the record's summary on one line (no arrays); the trimmed parameters and controls by name."""
+    text = repr(paper_trim)
+    assert text.startswith("<TrimResult: ") and "\n" not in text and len(text) < 400
+    assert "periodicity" in text
+    assert paper_trim.params["frequency"] == pytest.approx(8.0)
+    assert paper_trim.controls["tail_pitch"] == pytest.approx(paper_trim.tail_pitch)

@@ -87,6 +87,16 @@ class TrimResult(Result):
         return np.asarray(self.orbit.p[len(self.param_names):])
 
     @property
+    def params(self) -> dict[str, float]:
+        """The model's parameters at the trim by name (SI): ``trim.params["frequency"]`` [Hz]."""
+        return dict(zip(self.param_names, self.p.tolist()))
+
+    @property
+    def controls(self) -> dict[str, float]:
+        """The controls at the trim by name [rad]."""
+        return dict(zip(self.control_names, self.u.tolist()))
+
+    @property
     def tail_pitch(self) -> float:
         """Tail pitch delta [rad]."""
         return float(self.u[self.control_names.index("tail_pitch")])

@@ -59,6 +59,19 @@ class Result:
     #: name of the ``plot_*`` function of ``ornithopter_ocp.plotting`` that draws this result (None: no figure)
     PLOT: ClassVar[str | None] = None
 
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if "__repr__" not in cls.__dict__:  # before @dataclass writes its field-by-field one
+            cls.__repr__ = Result.__repr__
+
+    def __repr__(self) -> str:
+        """One line: the type and the record's summary (the arrays stay in the fields)."""
+        try:
+            msg = self.record.describe()
+        except Exception as exc:  # noqa: BLE001  (a repr must not raise)
+            msg = f"(no summary: {type(exc).__name__})"
+        return f"<{type(self).__name__}: {msg}>"
+
     # ------------------------------------------------------------------ status, read off the record
     @property
     def success(self) -> bool:
