@@ -29,7 +29,7 @@ from ..periodic.bvp import NodeGuess
 from ..periodic.collocation import Mesh
 from ..periodic.orbit import orbit_from
 from ..periodic.refine import PERIODICITY_TOL, ProblemCache, solve_verified
-from .trim_result import MEAN_KEYS, TrimResult
+from .trim_result import MEAN_KEYS, TrimResult, orbit_means, trim_advice  # noqa: F401  (public here too)
 from .trim_start import START_SPEED_FACTORS, cold_guess, cold_starts  # noqa: F401  (public here too)
 
 cold_start_pairs = cold_starts  # the module's name for the function (``solve`` has an option of that name)
@@ -316,48 +316,6 @@ def _inside(cache, sol) -> bool:
 def _same_trim(a: TrimResult, b: TrimResult) -> bool:
     return (abs(a.means["airspeed"] - b.means["airspeed"]) < 1e-3 * max(1.0, b.means["airspeed"])
             and np.allclose(a.orbit.p, b.orbit.p, rtol=1e-4, atol=1e-6))
-
-
-def trim_advice(result: TrimResult) -> str:
-    """What to try after a failed trim: a finer mesh when the orbit converged but its re-integration check
-    failed; otherwise another start, or targets within reach.
-
-    Parameters
-    ----------
-    result : TrimResult
-        The failed trim.
-    """
-    failed = {c.name for c in result.record.failed_checks}
-    if result.record.converged and failed == {"periodicity"}:  # the orbit is there; the mesh is too coarse
-        m = result.mesh
-        return (f"The collocation orbit converged, but its re-integration disagrees beyond the tolerance on the "
-                f"finest mesh tried ({m.intervals} intervals of degree {m.degree}, after the automatic "
-                f"refinements): give more intervals (at least {2 * m.intervals}) or a higher degree")
-    hint = "Try another start (guess_speed, tail_pitch) or check that the targets are reachable"
-    if "mean_airspeed" in result.targets:
-        hint = (f"The target mean airspeed {result.targets['mean_airspeed']:g} m/s may be outside what the free "
-                f"quantities {list(result.free)} within their bounds can reach; " + hint.lower())
-    return hint
-
-
-def orbit_means(system, orbit) -> dict:
-    """Cycle means of every :data:`~ornithopter_ocp.analysis.trim_result.MEAN_KEYS` output over an orbit, by the
-    collocation quadrature.
-
-    Parameters
-    ----------
-    system : PeriodicSystem
-        The vehicle's periodic system.
-    orbit : PeriodicOrbit
-        The orbit.
-    """
-    mesh = orbit.mesh
-    idx = mesh.collocation_index()
-    out = system.mapped_flow(idx.size)(orbit.t[idx][None, :], orbit.X[:, idx], orbit.p)
-    Y = np.asarray(out[1], float)
-    w = mesh.quadrature_weights()
-    names = system.description.output_names
-    return {k: float(Y[names.index(o)] @ w) for k, o in MEAN_KEYS.items()}
 
 
 def trim(model, *, free=("tail_pitch",), targets: dict | None = None, p=None, tail_pitch: float | None = None,

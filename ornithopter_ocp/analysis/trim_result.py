@@ -13,7 +13,7 @@ from ..core.result import Result
 from ..periodic.collocation import Mesh
 from ..periodic.orbit import PeriodicOrbit
 
-__all__ = ["TrimResult", "MEAN_KEYS"]
+__all__ = ["TrimResult", "MEAN_KEYS", "trim_advice", "orbit_means"]
 
 #: cycle means every trim reports (name -> output of the model)
 MEAN_KEYS = {"airspeed": "airspeed", "alpha": "alpha", "flight_path_angle": "flight_path_angle",
@@ -222,3 +222,45 @@ class TrimResult(Result):
                    control_names=tuple(d.get("controls", {"tail_pitch": 0.0})), other_trims=others,
                    notes=tuple(d.get("notes", ())), start=dict(d.get("start", {})), method=d.get("method", "newton"),
                    model=model)
+
+
+def trim_advice(result: TrimResult) -> str:
+    """What to try after a failed trim: a finer mesh when the orbit converged but its re-integration check
+    failed; otherwise another start, or targets within reach.
+
+    Parameters
+    ----------
+    result : TrimResult
+        The failed trim.
+    """
+    failed = {c.name for c in result.record.failed_checks}
+    if result.record.converged and failed == {"periodicity"}:  # the orbit is there; the mesh is too coarse
+        m = result.mesh
+        return (f"The collocation orbit converged, but its re-integration disagrees beyond the tolerance on the "
+                f"finest mesh tried ({m.intervals} intervals of degree {m.degree}, after the automatic "
+                f"refinements): give more intervals (at least {2 * m.intervals}) or a higher degree")
+    hint = "Try another start (guess_speed, tail_pitch) or check that the targets are reachable"
+    if "mean_airspeed" in result.targets:
+        hint = (f"The target mean airspeed {result.targets['mean_airspeed']:g} m/s may be outside what the free "
+                f"quantities {list(result.free)} within their bounds can reach; " + hint.lower())
+    return hint
+
+
+def orbit_means(system, orbit) -> dict:
+    """Cycle means of every :data:`~ornithopter_ocp.analysis.trim_result.MEAN_KEYS` output over an orbit, by the
+    collocation quadrature.
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+        The vehicle's periodic system.
+    orbit : PeriodicOrbit
+        The orbit.
+    """
+    mesh = orbit.mesh
+    idx = mesh.collocation_index()
+    out = system.mapped_flow(idx.size)(orbit.t[idx][None, :], orbit.X[:, idx], orbit.p)
+    Y = np.asarray(out[1], float)
+    w = mesh.quadrature_weights()
+    names = system.description.output_names
+    return {k: float(Y[names.index(o)] @ w) for k, o in MEAN_KEYS.items()}

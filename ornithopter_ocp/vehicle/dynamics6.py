@@ -121,19 +121,6 @@ class Model6(Model):
         """The lateral states (y_E, phi, psi, v, p, r)."""
         return LATERAL_STATES
 
-    def position_start(self, altitude: float, x_e: float = 0.0) -> dict[str, float]:
-        """Start values of the cyclic states (x_E, y_E, z_E, and psi without wind) at an altitude [m], heading 0.
-
-        Parameters
-        ----------
-        altitude : float
-            Altitude [m] (z_E = -altitude).
-        x_e : float
-            Forward position [m].
-        """
-        out = {"x_E": float(x_e), "y_E": 0.0, "z_E": -float(altitude), "psi": 0.0}
-        return {k: v for k, v in out.items() if k in self.description.cyclic}
-
 
 def embed_planar(x3, model6) -> np.ndarray:
     """A longitudinal state (x_E, z_E, theta, u, w, q) as a 6-DOF state with the lateral states zero.

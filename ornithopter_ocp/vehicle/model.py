@@ -277,7 +277,8 @@ class Model(CompiledDerivatives):
         return "z_E"
 
     def position_start(self, altitude: float, x_e: float = 0.0) -> dict[str, float]:
-        """Start values of the cyclic states (x_E, z_E) at an altitude [m].
+        """Start values of the cyclic states at an altitude [m] (x_E, z_E; in six degrees of freedom also y_E and
+        psi, heading 0, unless a wind makes the heading periodic).
 
         Parameters
         ----------
@@ -286,7 +287,8 @@ class Model(CompiledDerivatives):
         x_e : float
             Horizontal position [m].
         """
-        return {"x_E": float(x_e), "z_E": -float(altitude)}
+        out = {"x_E": float(x_e), "y_E": 0.0, "z_E": -float(altitude), "psi": 0.0}
+        return {k: v for k, v in out.items() if k in self.description.cyclic}
 
     def altitude_of(self, x) -> np.ndarray:
         """Altitude [m] of states (last axis or first axis of length nx).
