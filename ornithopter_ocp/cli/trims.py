@@ -111,9 +111,12 @@ def _cmd_modes(args) -> int:
     lines = [f"modes ({args.case} trim, {ctx.dof} DOF, {r.means['airspeed']:.3f} m/s): {res.record.describe()}"]
     for m in res.modes:
         lines.append(f"  {m.label}{' (' + m.plane + ')' if m.plane else ''}: |mu| {abs(m.multiplier):.6f}, "
-                     f"period {m.period_s:.3f} s (energy share "
-                     f"{m.branch_energy_share:.2f}{', AMBIGUOUS: candidates ' + str([round(v, 4) for v in m.candidate_periods_s]) if m.branch_ambiguous else ''}), "
-                     f"damping ratio {m.damping_ratio:.3f}")
+                     + (f"period {m.period_s:.3f} s" if math.isfinite(m.period_s) else "real (no period)")
+                     + f" (share of its energy at that frequency {m.branch_energy_share:.2f}"
+                     f"{', AMBIGUOUS: candidates ' + str([round(v, 4) for v in m.candidate_periods_s]) if m.branch_ambiguous else ''}), "
+                     f"damping ratio {m.damping_ratio:.3f}"
+                     + (f", halves in {m.time_to_half_s:.3g} s" if m.time_to_half_s else
+                        f", doubles in {m.time_to_double_s:.3g} s" if m.time_to_double_s else ""))
     emit(args, "\n".join(lines), data)
     return 0 if res.success else 2
 

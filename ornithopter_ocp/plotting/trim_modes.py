@@ -184,17 +184,19 @@ def plot_exponent_continuation(result, ax=None):
 
 
 def plot_mode_shapes(result, ax=None):
-    """Mode shapes by state, each in its characteristic scale (an equivalent speed), normalised to 1."""
+    """Mode shapes by state, normalised to 1: in each state's characteristic scale (an equivalent speed) when the
+    result carries the scales (six degrees of freedom), else as the eigenvector's raw components."""
     fig, ax = new_axes(ax)
     names = list(result.modes[0].shape) if result.modes else []
     width = 0.8 / max(1, len(result.modes))
+    scales = result.extras.get("state_scales", {})
     for i, m in enumerate(result.modes):
-        v = np.abs(m.shape_vector)
+        v = np.abs(m.shape_vector) / np.array([scales.get(n, 1.0) for n in names])
         v = v / v.max()
         ax.bar(np.arange(len(names)) + i * width, v, width, label=m.label)
     ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2)
     ax.set_xticklabels(names)
-    ax.set_ylabel("relative magnitude [-]")
+    ax.set_ylabel("relative magnitude, characteristic scales [-]" if scales else "relative magnitude [-]")
     ax.set_title("mode shapes (eigenvectors of the monodromy)")
     ax.legend(fontsize=8)
     return fig

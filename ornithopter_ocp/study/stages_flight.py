@@ -27,8 +27,9 @@ def simulate_flight(ctx: StudyContext, *, tail_pitch: float, duration: float, ai
     lateral = {"--roll-deg": roll, "--sideslip-deg": sideslip, **{f"--{k.replace('_', '-')}-deg": v
                                                                    for k, v in (controls or {}).items()}}
     if ctx.dof != 6 and any(v != 0.0 for v in lateral.values()):
-        bad = [k for k, v in lateral.items() if v != 0.0]
-        raise ValueError(f"{', '.join(bad)} need the six-degree-of-freedom model; expected --dof 6")
+        bad = [f"{k} {math.degrees(v):g}" for k, v in lateral.items() if v != 0.0]
+        raise ValueError(f"{', '.join(bad)}: {'these need' if len(bad) > 1 else 'this needs'} the "
+                         "six-degree-of-freedom model; expected --dof 6")
     if ctx.dof == 6 and "rudder" in (controls or {}) and ctx.vehicle.fin is None and controls["rudder"] != 0.0:
         raise ValueError(f"--rudder-deg {math.degrees(controls['rudder']):g} for a vehicle without a [fin] section "
                          f"({ctx.vehicle.source}); expected 0 or a vehicle file with a fin")
