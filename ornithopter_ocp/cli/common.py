@@ -30,7 +30,8 @@ LIMITS = {
     "jobs": (1, 64, ""), "rudder_deg": (-60.0, 60.0, "deg"), "flap_differential_deg": (-45.0, 45.0, "deg"),
     "roll_deg": (-80.0, 80.0, "deg"), "sideslip_deg": (-45.0, 45.0, "deg"),
     "turn_rate_deg_s": (-720.0, 720.0, "deg/s"), "max_turn_rate_deg_s": (0.1, 720.0, "deg/s"),
-    "turn_step_deg_s": (0.1, 90.0, "deg/s"),
+    "turn_step_deg_s": (0.1, 90.0, "deg/s"), "heading_change_deg": (-180.0, 180.0, "deg"),
+    "duration_s": (0.5, 600.0, "s"),
 }
 #: the largest sweep grid (points)
 MAX_SWEEP_POINTS = 1_000_000
@@ -82,6 +83,8 @@ def check_args(args) -> None:
         raise ValueError(f"--speed {args.speed:g} with --case paper; the paper case's airspeed is its outcome: "
                          "--speed sets the level cruise, --case level")
     _check_turn_args(args)
+    if getattr(args, "command", "") == "turn" and args.heading_change_deg == 0:
+        raise ValueError("--heading-change-deg = 0; expected a change with 0 < |H| <= 180 deg (right turn +)")
     if getattr(args, "out", None) is not None:
         check_output_folder(args.out)
     if getattr(args, "write", None) is not None:

@@ -168,6 +168,21 @@ def _levelup(sub, fmt):
                     help="free final time: plan each of these durations (whole wingbeats), keep the cheapest")
 
 
+def _turn(sub, fmt):
+    tu = sub.add_parser("turn", help="heading change: planned turn from straight trim to straight trim, re-flown, "
+                        "tracked (6 DOF, servos)", formatter_class=fmt,
+                        description="A heading change from the straight paper trim to the same trim on the new heading "
+                        "at the same altitude, with the vehicle's servos in the model: planned by multiple shooting "
+                        "over wingbeats, re-flown by CVODES (heading, altitude, bank), and tracked by a wingbeat-rate "
+                        "time-varying LQR on vehicles with the scenario's mass and mass-centre errors.")
+    _common(tu, scenario=True, json_flag=True, required_out=False)
+    tu.add_argument("--heading-change-deg", type=float, required=True,
+                    help="heading change [deg], right turn +, 0 < |H| <= 180")
+    tu.add_argument("--duration-s", type=float, default=None, help="manoeuvre time [s], whole wingbeats (default: "
+                    "2.5 s plus the change at 25 deg/s)")
+    tu.add_argument("--no-tracking", action="store_true", help="plan and re-fly only (no tracking flights)")
+
+
 def _study(sub, fmt):
     b = sub.add_parser("branches", help="every trim: periodic orbits continued in a parameter, with stability",
                        formatter_class=fmt, description="Pseudo-arclength continuation of periodic orbits in a "
@@ -211,7 +226,7 @@ def _study(sub, fmt):
 
 def add_subcommands(sub, fmt) -> None:
     """Add every subcommand to ``sub``."""
-    for add in (_wing, _sweep, _flight, _trims, _levelup, _study):
+    for add in (_wing, _sweep, _flight, _trims, _levelup, _turn, _study):
         add(sub, fmt)
     add_design_commands(sub, fmt, _common)
     add_boundary_command(sub, fmt, _common)

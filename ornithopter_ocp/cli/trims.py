@@ -17,6 +17,7 @@ from ..study.io import check_output_folder
 from ..study.reproduce import reproduce
 from ..study.stages_branches import branch_stage
 from ..study.stages_control import stabilize_stage
+from ..study.stages_heading import heading_stage
 from ..study.stages_lateral import stabilize_6dof_stage
 from ..study.stages_modes import compare_with_paper
 from ..study.stages_trim import CALIBRATION, TRIM_CURVE, level_trim, paper_trim, trim_line
@@ -223,6 +224,18 @@ def _cmd_stabilize(args) -> int:
     return res.exit_code
 
 
+def _cmd_turn(args) -> int:
+    """``ornithopter-ocp turn``: a heading change planned, re-flown and tracked (0: verified, 2: a check failed)."""
+    ctx = context_of(args)
+    res = heading_stage(ctx, heading_change_deg=args.heading_change_deg, duration=args.duration_s,
+                        track=not args.no_tracking)
+    emit(args, res.summary, res.data)
+    if res.exit_code:
+        print("ornithopter-ocp turn: error: " + res.value.record.describe() + (
+            "" if res.value.success else f". {res.value.info.get('advice', '')}"), file=sys.stderr)
+    return res.exit_code
+
+
 def _turn_branches(args, ctx) -> int:
     """``branches --case turn``: turns at one speed to the tightest one (``branches_turn.json``, ``.png``)."""
     speed = ctx.scenario.trim.level_airspeed_mps if args.speed is None else args.speed
@@ -250,4 +263,4 @@ def _turn_branches(args, ctx) -> int:
 
 TRIM_HANDLERS = {"trim": _cmd_trim, "modes": _cmd_modes, "trim-curve": _cmd_trim_curve, "calibrate": _cmd_calibrate,
                  "levelup": _cmd_levelup, "reproduce": _cmd_reproduce, "branches": _cmd_branches,
-                 "stabilize": _cmd_stabilize}
+                 "stabilize": _cmd_stabilize, "turn": _cmd_turn}

@@ -11,7 +11,7 @@ __all__ = ["extra_sections"]
 def extra_sections(out: Path) -> list[str]:
     """Markdown lines of the later stages' sections."""
     lines: list[str] = []
-    for name in ("lateral", "branches", "sensitivity", "stabilize", "design"):
+    for name in ("lateral", "heading", "branches", "sensitivity", "stabilize", "design"):
         try:
             module = __import__(f"{__package__}.stages_{'control' if name == 'stabilize' else name}",
                                 fromlist=["report_lines"])

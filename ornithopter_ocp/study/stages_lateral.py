@@ -19,7 +19,7 @@ from .context import Stage, StageResult, StudyContext
 from .io import file_sha256
 from .stages_trim import paper_trim
 
-__all__ = ["LATERAL", "TURNS", "STABILIZE_6DOF", "report_lines", "turn_report_lines", "stabilize_report_lines",
+__all__ = ["LATERAL", "TURNS", "STABILIZE_6DOF", "servo_trim", "report_lines", "turn_report_lines", "stabilize_report_lines",
            "stabilize_6dof_stage", "mode_rows", "CSV_COLUMNS"]
 
 CSV_COLUMNS = ("case", "label", "plane", "abs_multiplier", "arg_multiplier_deg", "period_s", "damping_ratio",
@@ -193,14 +193,25 @@ def turn_report_lines(out) -> list[str]:
 TURNS = Stage("turns", ("trim",), ("turns.json", "turns.png"), _turns, None)
 
 
-def stabilize_6dof_stage(ctx: StudyContext) -> StageResult:
-    """The 6-DOF stabilisation with servos on the paper trim (``stabilize_6dof.json``, ``stabilize_6dof.png``)."""
-    s = ctx.scenario.stabilize
+def servo_trim(ctx: StudyContext):
+    """The 6-DOF model with servos and its paper trim (servo deflections at their commands), verified.
+
+    Parameters
+    ----------
+    ctx : StudyContext
+    """
     trim6 = paper_trim(ctx.model6, ctx.scenario, search_others=False)
     plant = with_servos(ctx.model6)
     prob = TrimProblem(plant, free=trim6.free, targets=tuple(trim6.targets), mesh=trim6.mesh)
     trim = prob.solve(tuple(trim6.targets.values()), p=trim6.p, tail_pitch=trim6.tail_pitch,
                       altitude=ctx.scenario.trim.altitude_m, guess=augment_trim_guess(trim6, plant), cold_starts=False)
+    return plant, trim
+
+
+def stabilize_6dof_stage(ctx: StudyContext) -> StageResult:
+    """The 6-DOF stabilisation with servos on the paper trim (``stabilize_6dof.json``, ``stabilize_6dof.png``)."""
+    s = ctx.scenario.stabilize
+    plant, trim = servo_trim(ctx)
     windy = with_servos(build_model(ctx.vehicle, dof=6, wind=True))
     res = stabilize_six_dof(plant, windy, trim, gust_amplitude=s.gust_amplitude_mps, gust_duration=s.gust_duration_s,
                             gust_start=s.gust_start_s)

@@ -1,0 +1,6 @@
+"""Heading changes: planned by multiple shooting over wingbeats, re-flown independently, tracked by TV-LQR."""
+
+from .plan import HeadingPlanError, HeadingSettings, default_beats, plan_heading_change
+from .result import HeadingPlan
+
+__all__ = ["HeadingPlan", "HeadingPlanError", "HeadingSettings", "default_beats", "plan_heading_change"]
