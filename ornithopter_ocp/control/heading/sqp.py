@@ -42,7 +42,7 @@ class SqpOutcome:
 
 
 def sqp(z0, objective, constraints, hessian0, *, tol: float = 1e-8, step_tol: float = 1e-5, max_iter: int = 60,
-        step_scale=None, progress=None) -> SqpOutcome:
+        step_scale=None, progress=None, bfgs: bool = True) -> SqpOutcome:
     """Minimise a quadratic objective subject to ``c(z) = 0``.
 
     Parameters
@@ -66,6 +66,9 @@ def sqp(z0, objective, constraints, hessian0, *, tol: float = 1e-8, step_tol: fl
         The entries whose step is judged (all by default).
     progress : callable, optional
         ``progress(iteration, record)`` after every iteration.
+    bfgs : bool
+        Update the Hessian approximation (False: the objective's Hessian throughout, Gauss-Newton; the
+        benchmarks' baseline).
     """
     z = np.asarray(z0, float).copy()
     n = z.size
@@ -105,7 +108,7 @@ def sqp(z0, objective, constraints, hessian0, *, tol: float = 1e-8, step_tol: fl
             y = (gt + Jt.T @ lam_new) - (g + J.T @ lam_new)
             Bs = B @ s
             sBs, sy = float(s @ Bs), float(s @ y)
-            if sBs > 0:
+            if bfgs and sBs > 0:
                 if sy < 0.2 * sBs:  # Powell's damping
                     th = 0.8 * sBs / (sBs - sy)
                     y = th * y + (1.0 - th) * Bs
