@@ -6,7 +6,7 @@ Measured in one run on this machine:
 * ``plan_heading_change`` from the straight paper trim with servos (default duration, 48 RK4 steps per beat),
   warm compile cache, each repeated: wall time (SQP and CVODES re-flight), SQP iterations, the re-flight's heading
   and altitude errors;
-* the baseline: the same problem (30 deg) by the SQP with the objective's Hessian only, at most 60 iterations;
+* the baseline: the same problems by the SQP with the objective's Hessian only, at most 60 iterations;
 * the wingbeat-rate TV-LQR tracking of the 90 deg plan on a vehicle 10 % heavier and one with the mass centre 5 mm
   aft: final error against the open-loop schedule's.
 
@@ -23,7 +23,7 @@ from _common import header, stats, target_line, timed, write_results
 
 import ornithopter_ocp as oo
 from ornithopter_ocp.analysis.scenario import load_scenario
-from ornithopter_ocp.control.heading import HeadingSettings, plan_heading_change
+from ornithopter_ocp.control.heading import HeadingSettings, default_beats, plan_heading_change
 from ornithopter_ocp.control.heading.problem import HeadingProblem
 from ornithopter_ocp.control.heading.sqp import sqp
 from ornithopter_ocp.control.heading.track import heading_tracking_law, track_heading_plan
@@ -50,7 +50,7 @@ def _plans(plant, trim, deg: float, repeat: int) -> dict:
 
 def _gauss_newton(plant, trim, deg: float) -> dict:
     s = HeadingSettings()
-    prob = HeadingProblem(plant, trim, math.radians(deg), 30, s)
+    prob = HeadingProblem(plant, trim, math.radians(deg), default_beats(math.radians(deg), trim.period_s, s), s)
     out, dt = timed(lambda: sqp(prob.guess(), prob.objective, prob.constraints, prob.hessian, tol=s.tol,
                                 step_tol=s.step_tol, max_iter=s.max_iter, step_scale=prob.knot_mask(), bfgs=False))
     print(f"  baseline (Gauss-Newton SQP), {deg:g} deg: {out.status} after {out.iterations} iterations, {dt:.1f} s, "
@@ -71,6 +71,7 @@ def main() -> int:
     for deg in (30.0, 90.0):
         out[f"plan_{deg:g}"] = _plans(plant, trim, deg, args.repeat)
     out["gauss_newton_30"] = _gauss_newton(plant, trim, 30.0)
+    out["gauss_newton_90"] = _gauss_newton(plant, trim, 90.0)
     plan90 = out["plan_90"].pop("plan")
     out["plan_30"].pop("plan")
     heavy = with_servos(oo.build_model(scaled_mass(plant.vehicle, 1.1), dof=6))
@@ -83,9 +84,13 @@ def main() -> int:
                               "closed_final_error": c["closed_loop"]["final_error"]} for c in tr.cases]}
     print(f"  tracking the 90 deg plan: law {t_law:.2f} s, four CVODES flights {t_track:.1f} s, worst improvement "
           f"{tr.worst_improvement:.1f}x")
-    gn = out["gauss_newton_30"]
-    out["ratio_bfgs_over_gauss_newton_30"] = {"iterations": out["plan_30"]["iterations"] / gn["iterations"],
-                                              "baseline_converged": gn["status"] == "converged"}
+    for deg in (30, 90):
+        gn = out[f"gauss_newton_{deg}"]
+        out[f"ratio_gauss_newton_over_bfgs_{deg}"] = {
+            "iterations": gn["iterations"] / out[f"plan_{deg}"]["iterations"], "baseline_converged":
+            gn["status"] == "converged"}
+        print(f"  {deg} deg: Gauss-Newton / BFGS iterations {gn['iterations'] / out[f'plan_{deg}']['iterations']:.1f}x "
+              f"(baseline {gn['status']})")
     out["targets"] = [
         target_line("90 deg heading-change plan (median, with its re-flight)", out["plan_90"]["median_s"], 30.0, " s"),
         target_line("tracking: worst final-error improvement over the open loop (90 deg)", tr.worst_improvement, 5.0,

@@ -94,7 +94,8 @@ def report_lines(out) -> list[str]:
              f"A {d['heading_change_deg']:g} deg heading change from the straight paper trim to the same trim on the "
              f"new heading at the same altitude, with the servos in the model ({d['beats']} wingbeats, "
              f"{d['duration_s']:g} s; the flapping frequency fixed), planned by multiple shooting over wingbeats "
-             f"({r['iterations']} SQP iterations, {r['solve_time_s']:.1f} s) and re-flown by CVODES: turned "
+             f"({r['iterations']} SQP iterations; 16-22 s on two cores, `benchmarks/bench_heading.py`) and re-flown "
+             f"by CVODES: turned "
              f"{v['heading_change_deg']:.3f} deg, final altitude error {v['altitude_error_m'] * 1e3:.1f} mm, largest "
              f"bank {math.degrees(v['max_bank_rad']):.1f} deg, largest altitude excursion "
              f"{v['max_altitude_deviation_m']:.3f} m (`heading_change.png`).", ""]

@@ -4,9 +4,10 @@ constraints (the heading-change planner's multiple shooting).
 Each iteration solves the KKT system of the quadratic model, ``[[B, J^T], [J, 0]] (dz, lam) = -(g, c)``, with
 ``B`` a damped BFGS approximation of the Lagrangian's Hessian (Powell's damping keeps it positive definite),
 started at the objective's exact Hessian; the step is accepted by an Armijo backtracking on the L1 merit function
-``f + rho |c|_1``, ``rho`` kept above the multipliers. Measured on the planner: with the objective's Hessian alone
-(Gauss-Newton) the iteration stalls or oscillates near the solution (the constraints' curvature is as large as the
-objective's); with the BFGS update it converges superlinearly with full steps.
+``f + rho |c|_1``, ``rho`` kept above the multipliers. Measured on the planner (``benchmarks/bench_heading.py``):
+with the objective's Hessian alone (Gauss-Newton; the constraints' curvature, left out, is as large as the
+objective's) a 30 deg heading change takes 24 iterations against 11, and 90 deg is not converged after 60 against
+19; with the BFGS update the steps are full and the convergence superlinear.
 """
 
 from __future__ import annotations
