@@ -247,7 +247,9 @@ def test_stabilize_cli_end_to_end(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     d = json.loads(out.stdout)
     assert set(d) >= {"trim", "orbit", "gain", "open_loop_multipliers", "closed_loop_multipliers", "weights"}
-    assert np.asarray(d["orbit"]["X"]).shape[0] == 6 and np.asarray(d["gain"]["K"]).shape[1] == 4
+    # the study's law commands the tail servo: its deflection is a state of the orbit and of the law
+    assert np.asarray(d["orbit"]["X"]).shape[0] == 7 and np.asarray(d["gain"]["K"]).shape[1] == 5
+    assert d["within_servo_rate_limit"] and d["max_commanded_tail_rate_rad_s"] < d["servo_rate_limit_rad_s"]
     assert d["gain"]["interpolation"] == "linear"
     assert d["targets"]["max_abs_closed_loop_multiplier"]["met"]
     assert d["tracking"]["worst_improvement"] >= 5.0

@@ -36,7 +36,8 @@ def plot_stabilize_gain(result, ax=None):
     t, K = np.asarray(g["t_s"], float), np.asarray(g["K"], float)
     T = float(g["period_s"])
     for i, name in enumerate(g["states"]):
-        ax.plot(t / T, K[:, i], marker=".", ms=3, label=f"K_{name} [{_UNITS.get(name, 'SI')}]")
+        unit = _UNITS.get(name, "rad/rad" if name.endswith("_servo") else "SI")
+        ax.plot(t / T, K[:, i], marker=".", ms=3, label=f"K_{name} [{unit}]")
     ax.axhline(0.0, color="0.6", lw=0.7)
     ax.set_xlabel("phase of the wingbeat t/T")
     ax.set_ylabel("gain [rad per SI unit]")

@@ -20,6 +20,8 @@ from ..control.stabilize.lqr import StabilizationError
 from ..control.stabilize.stabilization import stabilize
 from ..core.io import read_json
 from ..plotting.control import plot_stabilize_gain, plot_stabilize_gust, plot_stabilize_multipliers
+from ..analysis.trim import TrimProblem
+from ..vehicle.actuated import augment_trim_guess, with_servos
 from ..vehicle.servo import servo_of
 from ..vehicle.tail_schedule import TailSchedule
 from .context import Stage, StageResult, StudyContext
@@ -95,29 +97,46 @@ def _summary(res, source: str) -> str:
     return "\n".join(lines)
 
 
-def _servo_rates(ctx: StudyContext, data: dict) -> dict:
-    """The largest tail-pitch rate of the closed-loop gust flight against the vehicle's tail servo rate limit."""
-    fl = data.get("gust", {}).get("flights", {}).get("closed_loop")
-    limit = servo_of(ctx.vehicle, "tail_pitch").rate_limit
-    if not fl:
-        return {"servo_rate_limit_rad_s": limit}
-    t, u = np.asarray(fl["t_s"], float), np.asarray(fl["tail_pitch_rad"], float)
-    rate = float(np.abs(np.diff(u) / np.diff(t)).max()) if t.size > 1 else 0.0
-    return {"max_commanded_tail_rate_rad_s": rate, "servo_rate_limit_rad_s": limit,
-            "within_servo_rate_limit": bool(rate <= limit)}
+def _servo_rates(ctx: StudyContext, res) -> dict:
+    """The largest rate the law asks of the tail servo in the closed-loop gust flight, ``|command - deflection| /
+    tau``, against its rate limit (the servo is in the model: it never moves faster than the limit itself)."""
+    fl = res.gust_closed
+    servo = servo_of(ctx.vehicle, "tail_pitch")
+    if fl is None:
+        return {"servo_rate_limit_rad_s": servo.rate_limit}
+    pos = np.asarray(fl.x, float)[:, list(fl.state_names).index("tail_pitch_servo")]
+    rate = float(np.abs(np.asarray(fl.tail_pitch, float) - pos).max() / servo.time_constant)
+    return {"max_commanded_tail_rate_rad_s": rate, "servo_rate_limit_rad_s": servo.rate_limit,
+            "within_servo_rate_limit": bool(rate <= servo.rate_limit)}
+
+
+def servo_plant(ctx: StudyContext, trim):
+    """The planar model with its tail servo and the trim re-solved on it (servo deflection at its command).
+
+    Parameters
+    ----------
+    ctx : StudyContext
+    trim : TrimResult
+        A verified trim of ``ctx.model``.
+    """
+    plant = with_servos(ctx.model)
+    prob = TrimProblem(plant, free=trim.free, targets=tuple(trim.targets), mesh=trim.mesh)
+    return plant, prob.solve(tuple(trim.targets.values()), p=trim.p, tail_pitch=trim.tail_pitch,
+                             altitude=ctx.scenario.trim.altitude_m, guess=augment_trim_guess(trim, plant),
+                             cold_starts=False)
 
 
 def stabilize_stage(ctx: StudyContext) -> StageResult:
     """Run :func:`~ornithopter_ocp.control.stabilize.stabilization.stabilize` on the paper trim; write ``stabilize.json`` and
     the figures ``stabilize_gain.png``, ``stabilize_multipliers.png``, ``stabilize_gust.png``."""
     s = ctx.scenario.stabilize
-    trim = _paper_trim(ctx)
-    schedule, target, source = _plan(ctx, trim)
+    schedule, target, source = _plan(ctx, _paper_trim(ctx))
+    plant, trim = servo_plant(ctx, _paper_trim(ctx))  # the laws command the tail servo (the one servo model)
     gust = Gust(s.gust_amplitude_mps, s.gust_duration_s, s.gust_start_s)
     bar = tqdm(total=4 if schedule is not None else 3, desc="stabilize", unit="step", disable=not ctx.progress,
                file=sys.stderr)
     try:
-        res = stabilize(ctx.model, trim, gust=gust, schedule=schedule, target_altitude=target,
+        res = stabilize(plant, trim, gust=gust, schedule=schedule, target_altitude=target,
                         mass_error=s.mass_error, mass_centre_error=s.mass_centre_error_m,
                         progress=lambda name: (bar.set_postfix_str(name), bar.update(1)))
     except StabilizationError as exc:
@@ -126,7 +145,7 @@ def stabilize_stage(ctx: StudyContext) -> StageResult:
         bar.close()
     data = res.to_json()
     data["tracking_source"] = source
-    data.update(_servo_rates(ctx, data))
+    data.update(_servo_rates(ctx, res))
     ctx.write_json("stabilize.json", data)
     ctx.save_figure(plot_stabilize_gain(data), "stabilize_gain.png")
     ctx.save_figure(plot_stabilize_multipliers(data), "stabilize_multipliers.png")
@@ -135,7 +154,7 @@ def stabilize_stage(ctx: StudyContext) -> StageResult:
     summary = f"stabilize -> {ctx.out}\n" + _summary(res, source) + (
         f"\n  largest tail rate the law commands in the gust {data['max_commanded_tail_rate_rad_s']:.2f} rad/s, the "
         f"tail servo's limit {data['servo_rate_limit_rad_s']:.2f} rad/s"
-        f"{'' if data['within_servo_rate_limit'] else ' (BEYOND it: this law has no servo in its model; stabilize --dof 6 has)'}")
+        f"{'' if data['within_servo_rate_limit'] else ' (BEYOND it)'}")
     return StageResult("stabilize", summary, ctx.take_files(), data, res, 0 if ok else 2)
 
 
@@ -177,7 +196,7 @@ def report_lines(out) -> list[str]:
     if "max_commanded_tail_rate_rad_s" in d:
         lines.append(f"| gust: largest tail rate commanded / the tail servo's limit | "
                      f"{d['max_commanded_tail_rate_rad_s']:.2f} / {d['servo_rate_limit_rad_s']:.2f} rad/s | "
-                     f"{'within' if d['within_servo_rate_limit'] else 'BEYOND the limit: this law has no servo in its model (the 6-DOF law, stabilize --dof 6, has)'} |")
+                     f"{'within' if d['within_servo_rate_limit'] else 'BEYOND the limit'} |")
     lines.append("")
     tr = d.get("tracking")
     if tr:

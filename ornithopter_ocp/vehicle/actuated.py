@@ -15,9 +15,11 @@ import numpy as np
 
 from ..core.codegen import function_key
 from ..core.model import ModelDescription, Variable
+from .dynamics import build_model
 from .servo import SERVO_CONTROLS, servo_of, servo_rate
 
-__all__ = ["with_servos", "servo_states", "actuated_controls", "augment_trim_guess"]
+__all__ = ["with_servos", "servo_states", "actuated_controls", "augment_trim_guess", "model_servo_states",
+           "wind_twin"]
 
 
 def actuated_controls(model) -> tuple[str, ...]:
@@ -106,3 +108,27 @@ def augment_trim_guess(trim, model_servo):
     orbit = replace(trim.orbit, X=X, x0=X[:, 0], state_names=tuple(model_servo.state_names),
                     periodic_states=tuple(d.periodic_states), system=None)
     return trim.replace(orbit=orbit, z=None, model=model_servo)
+
+
+def model_servo_states(model) -> tuple[str, ...]:
+    """The servo states of a model (``<control>_servo``; none for a model without servos).
+
+    Parameters
+    ----------
+    model : Model
+    """
+    return tuple(f"{s.control}_servo" for s in model.options.get("servos", ()))
+
+
+def wind_twin(model, vehicle=None):
+    """The same kind of model with wind inputs: same degrees of freedom, and servos when ``model`` has them.
+
+    Parameters
+    ----------
+    model : Model
+        A vehicle model (with or without servos).
+    vehicle : Vehicle, optional
+        Another vehicle (a perturbed one); ``model.vehicle`` by default.
+    """
+    m = build_model(vehicle if vehicle is not None else model.vehicle, dof=model.dof, wind=True)
+    return with_servos(m) if model.options.get("servos") else m

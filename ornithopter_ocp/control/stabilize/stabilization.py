@@ -28,13 +28,14 @@ from ...core.interrupts import interruptible
 from ...core.record import Check, SolveRecord
 from ...core.result import Result
 from ...periodic.riccati import LqrWeights
-from ...vehicle.dynamics import build_model
+from ...vehicle.actuated import model_servo_states, wind_twin
 from .closed_loop import ClosedLoopFloquet, closed_loop_floquet
 from .law import Flight, Gust, fly
 from .lqr import REDUCED_STATES, PeriodicLqr, StabilizationError, periodic_lqr
 from .track import TRACKING_INTEGRAL, TRACKING_STATES, TrackingResult, default_cases, track_plan
 
-__all__ = ["StabilizationResult", "stabilize", "TRACKING_MAX_DEVIATIONS", "tracking_weights", "TARGETS",
+__all__ = ["StabilizationResult", "stabilize", "TRACKING_MAX_DEVIATIONS", "tracking_weights", "with_servo_weights",
+           "TARGETS",
            "GUST_SETTLE_S"]
 
 #: Bryson deviations of the tracking law (SI): the altitude loose and its integral looser, so that the
@@ -48,6 +49,21 @@ TARGETS = {"max_abs_closed_loop_multiplier": 0.85, "gust_tail_deviation_rad": ma
 GUST_SETTLE_S = 6.0
 #: largest accepted excursion of the applied tail pitch beyond its limits [rad]
 LIMIT_TOL = 1e-12
+
+
+def with_servo_weights(weights: LqrWeights, model) -> LqrWeights:
+    """``weights`` with a Bryson deviation for each servo state of ``model`` (its command's, ``max_tail_pitch``:
+    the deflection may move as far as the command).
+
+    Parameters
+    ----------
+    weights : LqrWeights
+    model : Model
+    """
+    extra = {s: weights.max_tail_pitch for s in model_servo_states(model) if s not in weights.max_deviation}
+    if not extra:
+        return weights
+    return LqrWeights(max_deviation={**weights.max_deviation, **extra}, max_tail_pitch=weights.max_tail_pitch)
 
 
 def tracking_weights(max_tail_pitch: float = math.radians(10.0)) -> LqrWeights:
@@ -179,7 +195,7 @@ def _flight_checks(name: str, flights) -> Check:
 
 def _gust_flights(model, trim, lqr: PeriodicLqr, gust: Gust, wind_model):
     """From the trim through the gust: the trim tail pitch held (open loop) and the law (closed loop)."""
-    wm = wind_model if wind_model is not None else build_model(model.vehicle, wind=True)
+    wm = wind_model if wind_model is not None else wind_twin(model)
     law = lqr.law(model)
     duration = gust.start + gust.duration + GUST_SETTLE_S
     fo = fly(wm, law.open_loop(), trim.x0, duration, p=trim.p, wind=gust, name="open loop")
@@ -213,9 +229,10 @@ def stabilize(model, trim, *, weights: LqrWeights | None = None, gust: Gust | No
     Parameters
     ----------
     model : Model
-        The vehicle model (no wind inputs).
+        The vehicle model (no wind inputs), with or without servos (:func:`~ornithopter_ocp.vehicle.actuated.with_servos`:
+        then the servo deflections are states of the laws and the flights, and the laws command the servos).
     trim : TrimResult
-        A verified trim.
+        A verified trim of that model.
     weights : LqrWeights, optional
         Bryson weights of the periodic law (default :class:`LqrWeights`: theta 0.15 rad, u 0.5 m/s,
         w 1 m/s, q 3 rad/s, tail pitch 10 deg).
@@ -252,8 +269,10 @@ def stabilize(model, trim, *, weights: LqrWeights | None = None, gust: Gust | No
     gust = gust if gust is not None else Gust(1.0, 0.5, 1.0)
     step = progress or (lambda _name: None)
     t0 = time.perf_counter()
+    servo = model_servo_states(model)  # with servos in the model, their deflections are fed back too
+    weights = with_servo_weights(weights if weights is not None else LqrWeights(), model)
     with interruptible():
-        lqr = periodic_lqr(model, trim, weights=weights, states=REDUCED_STATES)
+        lqr = periodic_lqr(model, trim, weights=weights, states=REDUCED_STATES + servo)
         step("periodic LQR")
         fl = closed_loop_floquet(model, trim, lqr)
         step("closed-loop Floquet")
@@ -261,10 +280,13 @@ def stabilize(model, trim, *, weights: LqrWeights | None = None, gust: Gust | No
         step("gust")
         tracking = terminal = None
         if schedule is not None:
-            tw = track_weights if track_weights is not None else tracking_weights(lqr.weights.max_tail_pitch)
-            terminal = periodic_lqr(model, trim, weights=tw, states=TRACKING_STATES, integral=TRACKING_INTEGRAL)
+            tw = with_servo_weights(track_weights if track_weights is not None
+                                    else tracking_weights(lqr.weights.max_tail_pitch), model)
+            terminal = periodic_lqr(model, trim, weights=tw, states=TRACKING_STATES + servo,
+                                    integral=TRACKING_INTEGRAL)
             tracking = track_plan(model, trim, schedule, target_altitude=target_altitude, terminal=terminal,
-                                  weights=tw, cases=default_cases(mass_error, mass_centre_error, gust))
+                                  weights=tw, cases=default_cases(mass_error, mass_centre_error, gust),
+                                  states=TRACKING_STATES + servo)
             step("tracking")
     record = _record(lqr, fl, gc, terminal, tracking, time.perf_counter() - t0)
     res = StabilizationResult(trim=trim, lqr=lqr, floquet=fl, gust=gust, gust_open=go, gust_closed=gc,

@@ -19,7 +19,7 @@ import numpy as np
 from ...analysis.simulate import simulate_cvodes
 from ...core.record import Check, SolveRecord
 from ...core.result import Result
-from ...vehicle.dynamics import build_model
+from ...vehicle.actuated import wind_twin
 from .law import FeedbackLaw, Flight, Gust, fly
 from .linear import augment_lqr
 
@@ -229,7 +229,7 @@ def _thin(f: Flight) -> dict:
 
 
 def track_plan(model, trim, schedule, *, target_altitude: float, terminal, weights, cases,
-               steps_per_period: int = 64, models=None) -> TrackingResult:
+               steps_per_period: int = 64, models=None, states=TRACKING_STATES) -> TrackingResult:
     """Re-fly ``schedule`` open loop and under its time-varying LQR on each perturbed vehicle.
 
     Parameters
@@ -248,18 +248,20 @@ def track_plan(model, trim, schedule, *, target_altitude: float, terminal, weigh
     steps_per_period : int
     models : dict, optional
         Cache of wind models by mass factor (reused between calls).
+    states : sequence of str
+        The fed-back states (``terminal``'s; with servos in the model, their deflections too).
     """
     if not (isinstance(target_altitude, (int, float)) and math.isfinite(target_altitude)):
         raise ValueError(f"target_altitude = {target_altitude!r}; expected a finite altitude [m]")
     law = tracking_law(model, trim, schedule, terminal, weights=weights, steps_per_period=steps_per_period,
-                       integral=terminal.integral)
+                       states=tuple(states), integral=terminal.integral)
     H = float(law.t_gain[-1])
     models = {} if models is None else models
     ip = model.description.index("params", "mass_centre_x")
     opened, closed = [], []
     for c in cases:
         if c.mass_factor not in models:
-            models[c.mass_factor] = build_model(scaled_mass(model.vehicle, c.mass_factor), wind=True)
+            models[c.mass_factor] = wind_twin(model, scaled_mass(model.vehicle, c.mass_factor))
         m = models[c.mass_factor]
         p = np.array(trim.p, float)
         p[ip] += c.mass_centre_shift_m
