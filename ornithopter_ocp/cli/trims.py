@@ -17,6 +17,7 @@ from ..study.io import check_output_folder
 from ..study.reproduce import reproduce
 from ..study.stages_branches import branch_stage
 from ..study.stages_control import stabilize_stage
+from ..study.servo_trims import with_servo_trim
 from ..study.stages_heading import heading_stage
 from ..study.stages_lateral import stabilize_6dof_stage
 from ..study.stages_modes import compare_with_paper
@@ -166,13 +167,14 @@ def _cmd_levelup(args) -> int:
                 settings=settings)
     failure = None
     try:
-        op = plan_altitude_change(ctx.model, trim, target_altitude=target, duration=duration, settings=settings,
-                                  free_durations=args.free_duration, progress=sys.stderr)
+        op = plan_altitude_change(*with_servo_trim(ctx, ctx.model, trim), target_altitude=target, duration=duration,
+                                  settings=settings, free_durations=args.free_duration, progress=sys.stderr)
     except PlanError as exc:
         op, failure = exc.result, str(exc)
     data = {"x0": trim.x0, "p": trim.p, "param_names": list(trim.param_names), "trim_tail_pitch_rad": trim.tail_pitch,
             "start_altitude_m": float(ctx.model.altitude_of(trim.x0)), "target_altitude_m": target,
-            "replay": rp.to_json(), "optimal": op.to_json() if op is not None else None, "optimal_failure": failure}
+            "replay": rp.to_json(), "optimal": op.to_json() if op is not None else None, "optimal_failure": failure,
+            "optimal_model": "with the tail servo (its deflection a state, the schedule its command)"}
     ctx.write_json("levelup.json", data)
     ctx.save_figure(plot_levelup(rp, op, target_altitude=target), "levelup.png")
     if failure:

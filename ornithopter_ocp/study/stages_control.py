@@ -20,11 +20,10 @@ from ..control.stabilize.lqr import StabilizationError
 from ..control.stabilize.stabilization import stabilize
 from ..core.io import read_json
 from ..plotting.control import plot_stabilize_gain, plot_stabilize_gust, plot_stabilize_multipliers
-from ..analysis.trim import TrimProblem
-from ..vehicle.actuated import augment_trim_guess, with_servos
 from ..vehicle.servo import servo_of
 from ..vehicle.tail_schedule import TailSchedule
 from .context import Stage, StageResult, StudyContext
+from .servo_trims import with_servo_trim
 from .stages_trim import paper_trim
 
 __all__ = ["STABILIZE", "stabilize_stage", "report_lines"]
@@ -63,8 +62,8 @@ def _plan(ctx: StudyContext, trim):
             return (TailSchedule.linear(np.asarray(s["t_s"], float), np.asarray(s["tail_pitch_rad"], float)),
                     float(op["target_altitude_m"]), "levelup.json")
     try:
-        op = plan_altitude_change(ctx.model, trim, target_altitude=lv.target_altitude_m, duration=lv.duration_s,
-                                  progress=ctx.stream if ctx.progress else None)
+        op = plan_altitude_change(*with_servo_trim(ctx, ctx.model, trim), target_altitude=lv.target_altitude_m,
+                                  duration=lv.duration_s, progress=ctx.stream if ctx.progress else None)
     except PlanError as exc:
         return None, None, f"no verified level-up plan: {exc}"
     return op.schedule(), op.target_altitude, "planned here"
@@ -110,28 +109,13 @@ def _servo_rates(ctx: StudyContext, res) -> dict:
             "within_servo_rate_limit": bool(rate <= servo.rate_limit)}
 
 
-def servo_plant(ctx: StudyContext, trim):
-    """The planar model with its tail servo and the trim re-solved on it (servo deflection at its command).
-
-    Parameters
-    ----------
-    ctx : StudyContext
-    trim : TrimResult
-        A verified trim of ``ctx.model``.
-    """
-    plant = with_servos(ctx.model)
-    prob = TrimProblem(plant, free=trim.free, targets=tuple(trim.targets), mesh=trim.mesh)
-    return plant, prob.solve(tuple(trim.targets.values()), p=trim.p, tail_pitch=trim.tail_pitch,
-                             altitude=ctx.scenario.trim.altitude_m, guess=augment_trim_guess(trim, plant),
-                             cold_starts=False)
-
-
 def stabilize_stage(ctx: StudyContext) -> StageResult:
     """Run :func:`~ornithopter_ocp.control.stabilize.stabilization.stabilize` on the paper trim; write ``stabilize.json`` and
     the figures ``stabilize_gain.png``, ``stabilize_multipliers.png``, ``stabilize_gust.png``."""
     s = ctx.scenario.stabilize
-    schedule, target, source = _plan(ctx, _paper_trim(ctx))
-    plant, trim = servo_plant(ctx, _paper_trim(ctx))  # the laws command the tail servo (the one servo model)
+    paper = _paper_trim(ctx)
+    schedule, target, source = _plan(ctx, paper)
+    plant, trim = with_servo_trim(ctx, ctx.model, paper)  # the laws command the tail servo
     gust = Gust(s.gust_amplitude_mps, s.gust_duration_s, s.gust_start_s)
     bar = tqdm(total=4 if schedule is not None else 3, desc="stabilize", unit="step", disable=not ctx.progress,
                file=sys.stderr)

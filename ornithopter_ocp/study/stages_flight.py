@@ -12,6 +12,7 @@ from ..plotting import plot_levelup, plot_lateral_flight, plot_trajectory
 from ..vehicle.tail_schedule import TailSchedule
 from .context import Stage, StageResult, StudyContext
 from .io import file_sha256
+from .servo_trims import with_servo_trim
 
 __all__ = ["SIMULATE", "LEVELUP", "simulate_flight"]
 
@@ -86,8 +87,9 @@ def _levelup(ctx: StudyContext) -> StageResult:
     model = ctx.model
     rp = replay(model, trim, steps_deg=[math.degrees(v) for v in lv.replay_steps], times=lv.step_times_s,
                 duration=lv.duration_s, target_altitude=lv.target_altitude_m)
+    plant, trim_s = with_servo_trim(ctx, model, trim)  # the plan commands the tail servo (lag and rate limit)
     try:
-        op = plan_altitude_change(model, trim, target_altitude=lv.target_altitude_m, duration=lv.duration_s,
+        op = plan_altitude_change(plant, trim_s, target_altitude=lv.target_altitude_m, duration=lv.duration_s,
                                   progress=ctx.stream if ctx.progress else None)
         failure = None
     except PlanError as exc:  # reported in the JSON, the summary and the report, and the exit code
@@ -97,7 +99,8 @@ def _levelup(ctx: StudyContext) -> StageResult:
             "start_altitude_m": h0, "target_altitude_m": lv.target_altitude_m,
             "paper": {"start_altitude_m": ctx.scenario.trim.altitude_m, "final_altitude_m": lv.target_altitude_m,
                       "step_times_s": list(lv.step_times_s)},
-            "replay": rp.to_json(), "optimal": op.to_json(), "optimal_failure": failure}
+            "replay": rp.to_json(), "optimal": op.to_json(), "optimal_failure": failure,
+            "optimal_model": "with the tail servo (its deflection a state, the schedule its command)"}
     ctx.write_json("levelup.json", data)
     ctx.save_figure(plot_levelup(rp, op, target_altitude=lv.target_altitude_m), "levelup.png")
     if failure:

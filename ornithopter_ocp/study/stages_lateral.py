@@ -8,15 +8,15 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..analysis.modes import floquet
-from ..analysis.trim import TrimProblem
 from ..analysis.turn import turn_branch
 from ..control.stabilize.six_dof import stabilize_six_dof
 from ..core.io import read_json, write_csv
 from ..plotting import plot_lateral_modes, plot_six_dof_gusts, plot_turn_branch
-from ..vehicle.actuated import augment_trim_guess, with_servos
+from ..vehicle.actuated import with_servos
 from ..vehicle.dynamics import build_model
 from .context import Stage, StageResult, StudyContext
 from .io import file_sha256
+from .servo_trims import with_servo_trim
 from .stages_trim import paper_trim
 
 __all__ = ["LATERAL", "TURNS", "STABILIZE_6DOF", "servo_trim", "report_lines", "turn_report_lines", "stabilize_report_lines",
@@ -200,12 +200,7 @@ def servo_trim(ctx: StudyContext):
     ----------
     ctx : StudyContext
     """
-    trim6 = paper_trim(ctx.model6, ctx.scenario, search_others=False)
-    plant = with_servos(ctx.model6)
-    prob = TrimProblem(plant, free=trim6.free, targets=tuple(trim6.targets), mesh=trim6.mesh)
-    trim = prob.solve(tuple(trim6.targets.values()), p=trim6.p, tail_pitch=trim6.tail_pitch,
-                      altitude=ctx.scenario.trim.altitude_m, guess=augment_trim_guess(trim6, plant), cold_starts=False)
-    return plant, trim
+    return with_servo_trim(ctx, ctx.model6, paper_trim(ctx.model6, ctx.scenario, search_others=False))
 
 
 def stabilize_6dof_stage(ctx: StudyContext) -> StageResult:

@@ -1,0 +1,30 @@
+"""The study's models with servos and their trims: every controller of the study commands servos (one servo model,
+:mod:`~ornithopter_ocp.vehicle.servo`), so each stage that plans or closes a loop re-solves its trim on
+``with_servos(model)`` (the servo deflections at their commands)."""
+
+from __future__ import annotations
+
+from ..analysis.trim import TrimProblem
+from ..vehicle.actuated import augment_trim_guess, with_servos
+from .context import StudyContext
+
+__all__ = ["with_servo_trim"]
+
+
+def with_servo_trim(ctx: StudyContext, model, trim):
+    """``with_servos(model)`` and ``trim`` re-solved on it (same free quantities, targets and mesh), verified.
+
+    Parameters
+    ----------
+    ctx : StudyContext
+        Its scenario gives the start altitude.
+    model : Model
+        A model without servos (3 or 6 degrees of freedom).
+    trim : TrimResult
+        A verified trim of ``model``.
+    """
+    plant = with_servos(model)
+    prob = TrimProblem(plant, free=trim.free, targets=tuple(trim.targets), mesh=trim.mesh)
+    return plant, prob.solve(tuple(trim.targets.values()), p=trim.p, tail_pitch=trim.tail_pitch,
+                             altitude=ctx.scenario.trim.altitude_m, guess=augment_trim_guess(trim, plant),
+                             cold_starts=False)
