@@ -139,6 +139,8 @@ def test_bad_requests_are_refused_before_any_solve(plant_trim, vehicle):
         plan_heading_change(plant, tr, math.radians(270.0))
     with pytest.raises(ValueError, match="duration"):
         plan_heading_change(plant, tr, H, duration=0.2)
+    with pytest.raises(ValueError, match="at least 6 wingbeats"):  # fewer knots than end conditions
+        plan_heading_change(plant, tr, H, duration=5 * tr.period_s)
     with pytest.raises(ValueError, match="servos"):
         plan_heading_change(build_model(vehicle, dof=6), tr, H)
     with pytest.raises(ValueError, match="HeadingSettings.steps_per_beat"):
@@ -148,7 +150,7 @@ def test_bad_requests_are_refused_before_any_solve(plant_trim, vehicle):
 def test_an_impossible_heading_change_fails_with_status_and_advice(plant_trim):
     plant, tr = plant_trim
     with pytest.raises(HeadingPlanError) as err:
-        plan_heading_change(plant, tr, math.radians(120.0), duration=0.5, progress=None,
+        plan_heading_change(plant, tr, math.radians(120.0), duration=1.0, progress=None,
                             settings=HeadingSettings(max_iter=6))
     e = err.value
     assert e.status in ("iteration limit", "line search failed") and e.iterations >= 1

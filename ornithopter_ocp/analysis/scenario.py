@@ -26,7 +26,7 @@ SCHEMA: dict[str, dict[str, tuple]] = {
     "study": {"vehicle": ("str",)},
     "sweep": {"speed_mps": ("num", 0.1, 100), "frequency_hz": ("num", 0.1, 100), "axis_angle_deg": ("num", -90, 90),
               "amplitudes_deg": (("list", None), 0, 89), "twist_range_deg": ("range", 0, 89),
-              "phase_range_deg": ("range", -720, 720), "strips": ("int", 1, 200), "samples": ("int", 2, 4096)},
+              "phase_range_deg": ("range", -720, 720), "strips": ("int", 1, 200), "samples": ("int", 16, 4096)},
     "trim": {"tail_pitch_deg": ("num", -60, 60), "untrimmed_tail_pitch_deg": ("num", -60, 60),
              "airspeed_mps": ("num", 0.1, 100), "alpha_deg": ("num", -45, 45), "altitude_m": ("num", -1e4, 1e5),
              "flight_duration_s": ("num", 0.0, 3600), "level_airspeed_mps": ("num", 0.1, 100)},

@@ -116,7 +116,11 @@ class TrimProblem:
         if backend not in ("compiled", "sx"):
             raise ValueError(f"backend = {backend!r}; expected 'compiled' or 'sx'")
         base = mesh or TRIM_MESH
-        self.mesh = Mesh(intervals or base.intervals, degree or base.degree, scheme if mesh is None else mesh.scheme)
+        for name, v in (("intervals", intervals), ("degree", degree)):  # 0 is an error, not the default
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1):
+                raise ValueError(f"{name} = {v!r}; expected an integer >= 1 (or None: the default mesh's)")
+        self.mesh = Mesh(base.intervals if intervals is None else int(intervals),
+                         base.degree if degree is None else int(degree), scheme if mesh is None else mesh.scheme)
         self.model, self.free, self.targets, self.backend = model, free, targets, backend
         self.square = len(free) == len(targets)
         self.objective = None if self.square else (objective or "mean_power")
@@ -241,6 +245,7 @@ class TrimProblem:
         fallback : bool
             Back a failed Newton solve up with IPOPT (default).
         """
+        _check_start_guesses(guess_speed, guess_alpha, tol)
         targets = self._targets(target_values)
         theta = self._theta(p, tail_pitch, guess)
         start = self._start(altitude)
@@ -316,6 +321,22 @@ def _inside(cache, sol) -> bool:
 def _same_trim(a: TrimResult, b: TrimResult) -> bool:
     return (abs(a.means["airspeed"] - b.means["airspeed"]) < 1e-3 * max(1.0, b.means["airspeed"])
             and np.allclose(a.orbit.p, b.orbit.p, rtol=1e-4, atol=1e-6))
+
+
+#: the largest start airspeed a trim accepts [m/s] (a guess, not a constraint: far beyond any flapping flyer)
+MAX_GUESS_SPEED = 1000.0
+
+
+def _check_start_guesses(guess_speed, guess_alpha, tol) -> None:
+    """Refuse start guesses and tolerances that would divide by zero, overflow or never be met, before solving."""
+    if guess_speed is not None and not (isinstance(guess_speed, (int, float, np.floating)) and
+                                        math.isfinite(guess_speed) and 0 < guess_speed <= MAX_GUESS_SPEED):
+        raise ValueError(f"guess_speed = {guess_speed!r}; expected a start airspeed in (0, {MAX_GUESS_SPEED:g}] m/s")
+    if guess_alpha is not None and not (isinstance(guess_alpha, (int, float, np.floating)) and
+                                        math.isfinite(guess_alpha) and abs(guess_alpha) < math.pi / 2):
+        raise ValueError(f"guess_alpha = {guess_alpha!r}; expected a start angle of attack in (-pi/2, pi/2) rad")
+    if not (isinstance(tol, (int, float, np.floating)) and math.isfinite(tol) and 0 < tol < 1):
+        raise ValueError(f"tol = {tol!r}; expected a periodicity tolerance in (0, 1) [SI]")
 
 
 def trim(model, *, free=("tail_pitch",), targets: dict | None = None, p=None, tail_pitch: float | None = None,

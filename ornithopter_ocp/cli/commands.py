@@ -72,7 +72,9 @@ def _cmd_mass(args) -> int:
     return 0
 
 
-def _parse_steps(items: list[str]) -> tuple[tuple[float, float], ...]:
+def _parse_steps(items: list[str], duration: float | None = None) -> tuple[tuple[float, float], ...]:
+    """``--tail-step TIME:DEG`` items as (time [s], tail pitch [rad]); a step at or after the flight's end is refused
+    (it would never be flown)."""
     steps = []
     for item in items:
         try:
@@ -82,6 +84,9 @@ def _parse_steps(items: list[str]) -> tuple[tuple[float, float], ...]:
             raise ValueError(f"--tail-step {item!r}; expected TIME:DEG, for example 7.5:12") from None
         check_number("duration", steps[-1][0] if steps[-1][0] > 0 else 0.01)
         check_number("tail_pitch_deg", float(v_str))
+        if duration is not None and steps[-1][0] >= duration:
+            raise ValueError(f"--tail-step {item!r}: the step at {steps[-1][0]:g} s is at or after the end of the "
+                             f"flight (--duration {duration:g} s); expected a time before it")
     return tuple(steps)
 
 
@@ -94,10 +99,11 @@ def _lateral_controls(args) -> dict:
 
 
 def _cmd_simulate(args) -> int:
+    steps = _parse_steps(args.tail_step, args.duration)  # before anything is built or written
     ctx = context_of(args)
     summary, data = simulate_flight(ctx, tail_pitch=math.radians(args.tail_pitch_deg), duration=args.duration,
                                     airspeed=args.speed, alpha=math.radians(args.alpha_deg), altitude=args.altitude,
-                                    tail_steps=_parse_steps(args.tail_step), method=args.method,
+                                    tail_steps=steps, method=args.method,
                                     steps_per_period=args.steps_per_period, roll=math.radians(args.roll_deg),
                                     sideslip=math.radians(args.sideslip_deg),
                                     controls=_lateral_controls(args))

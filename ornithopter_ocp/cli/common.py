@@ -17,11 +17,12 @@ from ..vehicle.file import load_vehicle
 
 __all__ = ["LIMITS", "MAX_SWEEP_POINTS", "check_number", "check_args", "scenario_of", "context_of", "emit", "override"]
 
-#: plausibility limits of command-line numbers: flag -> (low, high, unit)
+#: plausibility limits of command-line numbers: flag -> (low, high, unit); ``--samples`` from 16 per cycle (measured
+#: on the reference wing: 2 samples miss the mean lift by 7 %, 8 by 2.6 %, 16 by 0.03 %)
 LIMITS = {
     "speed": (0.1, 100.0, "m/s"), "frequency": (0.1, 100.0, "Hz"), "duration": (0.01, 3600.0, "s"),
     "altitude": (-1e4, 1e5, "m"), "target_altitude": (-1e4, 1e5, "m"), "steps_per_period": (8, 4096, ""),
-    "strips": (1, 200, ""), "samples": (2, 20000, ""), "threads": (1, 64, ""), "intervals": (1, 2000, ""),
+    "strips": (1, 200, ""), "samples": (16, 20000, ""), "threads": (1, 64, ""), "intervals": (1, 2000, ""),
     "degree": (1, 12, ""), "intervals_per_beat": (1, 64, ""), "delta_range_deg": (0.1, 60.0, "deg"),
     "rate_limit_deg_s": (0.1, 3600.0, "deg/s"), "continuation_steps": (1, 100, ""),
     "tail_pitch_deg": (-60.0, 60.0, "deg"), "alpha_deg": (-45.0, 45.0, "deg"), "amplitude_deg": (0.0, 89.0, "deg"),
@@ -31,8 +32,11 @@ LIMITS = {
     "roll_deg": (-80.0, 80.0, "deg"), "sideslip_deg": (-45.0, 45.0, "deg"),
     "turn_rate_deg_s": (-720.0, 720.0, "deg/s"), "max_turn_rate_deg_s": (0.1, 720.0, "deg/s"),
     "turn_step_deg_s": (0.1, 90.0, "deg/s"), "heading_change_deg": (-180.0, 180.0, "deg"),
-    "duration_s": (0.5, 600.0, "s"),
+    "duration_s": (0.5, 600.0, "s"), "free_duration": (0.01, 3600.0, "s"),
+    "amplitudes_deg": (0.0, 89.0, "deg"),
 }
+#: the limits of each range flag's START and STOP (the key in LIMITS)
+RANGE_LIMITS = {"speeds": "speed", "twist_range_deg": "twist_deg", "phase_range_deg": "phase_deg"}
 #: the largest sweep grid (points)
 MAX_SWEEP_POINTS = 1_000_000
 
@@ -73,6 +77,9 @@ def check_args(args) -> None:
             lo, hi, n = v
             if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi) or n != int(n) or not 1 <= n <= 10_000:
                 raise ValueError(f"{_flag(rng)} {v}; expected START <= STOP and an integer COUNT in [1, 10000]")
+            a, b, unit = LIMITS[RANGE_LIMITS[rng]]
+            if not (a <= lo and hi <= b):
+                raise ValueError(f"{_flag(rng)} {lo:g} {hi:g} {n:g}; expected START and STOP in [{a:g}, {b:g}] {unit}")
     for lo_name, hi_name in (("from_deg", "to_deg"), ("from_value", "to_value")):
         lo, hi = getattr(args, lo_name, None), getattr(args, hi_name, None)
         if lo is not None and hi is not None and not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):

@@ -10,7 +10,7 @@ from ..analysis.modes import floquet
 from ..analysis.trim import TRIM_MESH, TrimProblem, trim, trim_advice
 from ..analysis.turn import turn_branch, turn_quantities, turn_trim
 from ..control.maneuver import replay
-from ..control.planner.planner import PlanError, PlannerSettings, plan_altitude_change
+from ..control.planner.planner import PlanError, PlannerSettings, min_beats, plan_altitude_change
 from ..periodic.collocation import Mesh
 from ..plotting import plot_lateral_modes, plot_levelup, plot_mode_shapes, plot_multipliers, plot_turn_branch
 from ..study.io import check_output_folder
@@ -22,6 +22,7 @@ from ..study.stages_heading import heading_stage
 from ..study.stages_lateral import stabilize_6dof_stage
 from ..study.stages_modes import compare_with_paper
 from ..study.stages_trim import CALIBRATION, TRIM_CURVE, level_trim, paper_trim, trim_line
+from ..vehicle.actuated import with_servos
 from ..vehicle.file import write_values
 from .common import context_of, emit, override, scenario_of
 
@@ -152,9 +153,15 @@ def _cmd_levelup(args) -> int:
     target = lv.target_altitude_m if args.target_altitude is None else args.target_altitude
     duration = lv.duration_s if args.duration is None else args.duration
     beats = round(duration / trim.period_s)
+    fewest = min_beats(with_servos(ctx.model))  # the plan is made on the model with the tail servo
     if beats < 1:  # before the replay flies it
         raise ValueError(f"--duration {duration:g} s is less than one wingbeat ({trim.period_s:g} s); plans span "
                          "whole wingbeats")
+    for b in [beats] + [round(d / trim.period_s) for d in (args.free_duration or [])]:
+        if b < fewest:
+            raise ValueError(f"--duration / --free-duration of {b} wingbeats ({b * trim.period_s:g} s) leaves fewer "
+                             f"free tail-pitch knots than end conditions; expected at least {fewest} wingbeats "
+                             f"({fewest * trim.period_s:g} s)")
     if abs(beats * trim.period_s - duration) > 1e-9 * max(1.0, duration):  # plans span whole wingbeats
         print(f"ornithopter-ocp levelup: duration {duration:g} s -> {beats} wingbeats ({beats * trim.period_s:g} s) "
               "for the replay and the plan", file=sys.stderr)
@@ -204,6 +211,9 @@ def _cmd_branches(args) -> int:
     if args.case == "turn":
         return _turn_branches(args, ctx)
     param = args.parameter or ctx.scenario.branches.parameter
+    choices = (*ctx.model.control_names, *ctx.model.param_names)
+    if param not in choices:  # before any progress bar or file
+        raise ValueError(f"--parameter {param!r}; expected one of {list(choices)}")
     lo = math.radians(args.from_deg) if args.from_deg is not None else args.from_value
     hi = math.radians(args.to_deg) if args.to_deg is not None else args.to_value
     res = branch_stage(ctx, parameter=param, lower=lo, upper=hi, include_inverted=args.include_inverted,
@@ -233,8 +243,11 @@ def _cmd_turn(args) -> int:
                         track=not args.no_tracking)
     emit(args, res.summary, res.data)
     if res.exit_code:
-        print("ornithopter-ocp turn: error: " + res.value.record.describe() + (
-            "" if res.value.success else f". {res.value.info.get('advice', '')}"), file=sys.stderr)
+        if res.value.success:  # the plan is verified: the tracking missed
+            why = "the tracking missed: " + res.data.get("tracking", {}).get("message", "")
+        else:
+            why = res.value.record.describe() + f". {res.value.info.get('advice', '')}"
+        print("ornithopter-ocp turn: error: " + why, file=sys.stderr)
     return res.exit_code
 
 

@@ -55,10 +55,13 @@ def heading_stage(ctx: StudyContext, *, heading_change_deg: float = DEFAULT_HEAD
         s = ctx.scenario.stabilize
         e, dc = s.mass_error, s.mass_centre_error_m
         models = [("nominal", 1.0, 0.0, plant)]
-        for f in (1.0 + e, 1.0 - e):
-            models.append((f"mass {'+' if f > 1 else '-'}{abs(f - 1) * 100:g} %", f, 0.0,
-                           with_servos(build_model(scaled_mass(ctx.vehicle, f), dof=6))))
-        models += [(f"mass centre {'+' if sh > 0 else '-'}{abs(sh) * 1e3:g} mm", 1.0, sh, plant) for sh in (dc, -dc)]
+        if e > 0:
+            for f in (1.0 + e, 1.0 - e):
+                models.append((f"mass {'+' if f > 1 else '-'}{abs(f - 1) * 100:g} %", f, 0.0,
+                               with_servos(build_model(scaled_mass(ctx.vehicle, f), dof=6))))
+        if dc > 0:
+            models += [(f"mass centre {'+' if sh > 0 else '-'}{abs(sh) * 1e3:g} mm", 1.0, sh, plant)
+                       for sh in (dc, -dc)]
         tracking = track_heading_plan(plan, trim, models, law=heading_tracking_law(plant, trim, plan))
         data["tracking"] = tracking.to_json()
         ok = ok and tracking.success
@@ -70,7 +73,8 @@ def heading_stage(ctx: StudyContext, *, heading_change_deg: float = DEFAULT_HEAD
                          f"deg, altitude error {o['altitude_error_m']:+.3f} -> {cl['altitude_error_m']:+.3f} m "
                          f"(open -> closed)")
     ctx.write_json(f"{name}.json", data)
-    ctx.save_figure(plot_heading_change(data), f"{name}.png")
+    if plan.flight:  # a plan that did not converge has no re-flight to draw
+        ctx.save_figure(plot_heading_change(data), f"{name}.png")
     return StageResult("heading", "\n".join(lines), ctx.take_files(), data, plan, 0 if ok else 2)
 
 
@@ -90,12 +94,15 @@ def report_lines(out) -> list[str]:
         return []
     d = read_json(p)
     v, r = d["verification"], d["record"]
+    if not d.get("success") or not v:
+        return ["## Six degrees of freedom: a heading change", "",
+                f"The {d['heading_change_deg']:g} deg heading change is NOT verified: {d['message']}", ""]
     lines = ["## Six degrees of freedom: a heading change", "",
              f"A {d['heading_change_deg']:g} deg heading change from the straight paper trim to the same trim on the "
              f"new heading at the same altitude, with the servos in the model ({d['beats']} wingbeats, "
              f"{d['duration_s']:g} s; the flapping frequency fixed), planned by multiple shooting over wingbeats "
-             f"({r['iterations']} SQP iterations; 16-22 s on two cores, `benchmarks/bench_heading.py`) and re-flown "
-             f"by CVODES: turned "
+             f"({r['iterations']} SQP iterations; timed in `benchmarks/bench_heading.py`) and re-flown by CVODES: "
+             f"turned "
              f"{v['heading_change_deg']:.3f} deg, final altitude error {v['altitude_error_m'] * 1e3:.1f} mm, largest "
              f"bank {math.degrees(v['max_bank_rad']):.1f} deg, largest altitude excursion "
              f"{v['max_altitude_deviation_m']:.3f} m (`heading_change.png`).", ""]

@@ -23,12 +23,16 @@ import numpy as np
 
 from ...core.record import Check, SolveRecord
 from ...core.solver import SolverError
-from .problem import HeadingProblem
+from .problem import PLANNED_EXCLUDED, HeadingProblem
 from .reflight import reflight
 from .result import HeadingPlan
 from .sqp import sqp
 
-__all__ = ["HeadingSettings", "HeadingPlanError", "plan_heading_change", "default_beats"]
+__all__ = ["HeadingSettings", "HeadingPlanError", "plan_heading_change", "default_beats", "min_beats",
+           "REFLIGHT_SAMPLES"]
+
+#: samples per wingbeat of the re-flight (its beat boundaries are every REFLIGHT_SAMPLES-th sample)
+REFLIGHT_SAMPLES = 8
 
 
 class HeadingPlanError(SolverError):
@@ -114,6 +118,21 @@ class HeadingSettings:
         return asdict(self)
 
 
+def min_beats(model) -> int:
+    """The fewest wingbeats with at least as many free command knots as end conditions: ``1 + ceil(n_states /
+    n_controls)`` (6 for the 13 planned states and 3 servos of the reference vehicle; fewer make the shooting
+    equations over-determined).
+
+    Parameters
+    ----------
+    model : Model6
+        The 6-DOF model with servos.
+    """
+    n_states = sum(1 for n in model.state_names if n not in PLANNED_EXCLUDED)
+    n_controls = len(model.options.get("servos", ())) or 1
+    return 1 + int(math.ceil(n_states / n_controls))
+
+
 def default_beats(heading_change: float, period: float, settings: HeadingSettings) -> int:
     """Wingbeats of a heading change: the settings' transition time plus the change at their turn rate.
 
@@ -142,14 +161,16 @@ def _validate(model, trim, heading_change, duration):
     if abs(turn) > 1e-6 or abs(climb) > 1e-4:
         raise ValueError(f"the trim turns by {math.degrees(turn):.3g} deg and climbs {-climb:.3g} m per wingbeat; "
                          "expected a straight, level trim (no mean turn or climb) to start and end on")
-    if not (isinstance(heading_change, (int, float, np.floating)) and math.isfinite(heading_change)
-            and 0 < abs(heading_change) <= math.pi):
+    if isinstance(heading_change, bool) or not (isinstance(heading_change, (int, float, np.floating)) and
+                                                 math.isfinite(heading_change) and 0 < abs(heading_change) <= math.pi):
         raise ValueError(f"heading_change = {heading_change!r} rad; expected a finite change with 0 < |H| <= pi "
                          "(180 deg), right turn +")
-    if duration is not None and not (isinstance(duration, (int, float, np.floating)) and math.isfinite(duration)
-                                     and duration >= 4 * trim.period_s):
-        raise ValueError(f"duration = {duration!r} s; expected a finite duration of at least 4 wingbeats "
-                         f"({4 * trim.period_s:g} s)")
+    fewest = min_beats(model)
+    if duration is not None and (isinstance(duration, bool) or not (
+            isinstance(duration, (int, float, np.floating)) and math.isfinite(duration)
+            and round(duration / trim.period_s) >= fewest)):
+        raise ValueError(f"duration = {duration!r} s; expected a finite duration of at least {fewest} wingbeats "
+                         f"({fewest * trim.period_s:g} s: fewer leave fewer command knots than end conditions)")
 
 
 def plan_heading_change(model, trim, heading_change: float, *, duration: float | None = None,
@@ -179,7 +200,8 @@ def plan_heading_change(model, trim, heading_change: float, *, duration: float |
     """
     _validate(model, trim, heading_change, duration)
     T = trim.period_s
-    beats = default_beats(heading_change, T, settings) if duration is None else int(round(duration / T))
+    beats = max(default_beats(heading_change, T, settings), min_beats(model)) if duration is None else \
+        int(round(duration / T))
     t0 = time.perf_counter()
     prob = HeadingProblem(model, trim, heading_change, beats, settings)
     build = time.perf_counter() - t0
@@ -231,7 +253,14 @@ def _verified(model, trim, plan: HeadingPlan, settings: HeadingSettings) -> Head
     """The plan re-flown by CVODES, its verification and checks."""
     d = model.description
     servos = {s.control: s for s in model.options["servos"]}
-    rf = reflight(model, trim.x0, trim.p, trim.u, plan.controls, plan.commands)
+    try:
+        rf = reflight(model, trim.x0, trim.p, trim.u, plan.controls, plan.commands, samples_per_beat=REFLIGHT_SAMPLES)
+    except RuntimeError as exc:  # CVODES could not fly the schedule: every check fails, with the reason
+        nan = math.nan
+        checks = tuple(Check(name=n, value=nan, tolerance=tol, description=f"re-flight failed: {str(exc)[:200]}")
+                       for n, tol in (("heading", settings.heading_tol), ("altitude", settings.altitude_tol)))
+        return HeadingPlan(**{**plan.__dict__, "verification": {"failure": str(exc).splitlines()[0][:300]},
+                              "record": plan.record.with_checks(*checks)})
     X, x0 = rf.x, np.asarray(trim.x0, float)
     ix = {n: d.index("states", n) for n in ("x_E", "y_E", "z_E", "phi", "psi", "u", "v", "w")}
     turned = float(X[-1, ix["psi"]] - x0[ix["psi"]])
@@ -244,14 +273,14 @@ def _verified(model, trim, plan: HeadingPlan, settings: HeadingSettings) -> Head
     hi = np.array([servos[c].upper for c in plan.controls])
     travel = float(np.max(np.maximum(np.maximum(lo - plan.commands, plan.commands - hi), 0.0)))
     speed = np.linalg.norm(X[:, [ix["u"], ix["v"], ix["w"]]], axis=1)
+    cols = plan_cols(model, plan)  # the plan's boundary states against the re-flight's, in the states' scales
+    drift = float(np.max(np.abs(X[::REFLIGHT_SAMPLES][:, cols] - plan.beat_states) / d.scales("states")[cols]))
     ver = {"method": rf.method, "heading_change_deg": math.degrees(turned),
            "heading_error_deg": math.degrees(turned - plan.heading_change), "altitude_error_m": alt_err,
            "max_bank_rad": float(np.max(np.abs(X[:, ix["phi"]]))),
            "max_altitude_deviation_m": float(np.max(np.abs(X[:, ix["z_E"]] - x0[ix["z_E"]]))),
            "terminal_orbit_residual": orbit,
-           "plan_vs_reflight_max_state_error": float(np.max(np.abs(X[::8][:, plan_cols(model, plan)] -
-                                                                   plan.beat_states) / d.scales("states")[
-                                                                       plan_cols(model, plan)])),
+           "plan_vs_reflight_max_state_error": drift,
            "max_commanded_rate_rad_s": {c: float(r) for c, r in zip(plan.controls, rate)},
            "servo_rate_limit_rad_s": {c: float(v) for c, v in zip(plan.controls, limit)},
            "max_travel_excess_rad": travel, "min_airspeed_mps": float(speed.min()),

@@ -39,8 +39,9 @@ class HeadingPlan(Result):
         The re-flight: ``heading_change_deg``, ``altitude_error_m``, ``max_bank_rad`` and more (see
         :func:`~ornithopter_ocp.control.heading.plan.plan_heading_change`).
     flight : dict
-        The re-flown flight, sampled: ``t_s``, ``x_E``, ``y_E``, ``altitude_m``, ``bank_rad``, ``heading_rad``,
-        ``airspeed_mps``, ``sideslip_rad`` and the commands.
+        The re-flown flight, sampled: ``t_s``, ``x_E_m``, ``y_E_m``, ``altitude_m``, ``bank_rad``, ``heading_rad``,
+        ``airspeed_mps``, ``sideslip_rad``, ``commands_rad`` (by control) and ``samples`` (empty when the SQP did not
+        converge).
     settings : object
         The :class:`~ornithopter_ocp.control.heading.plan.HeadingSettings` used.
     info : dict

@@ -116,14 +116,14 @@ def sqp(z0, objective, constraints, hessian0, *, tol: float = 1e-8, step_tol: fl
                     sy = float(s @ y)
                 B += np.outer(y, y) / sy - np.outer(Bs, Bs) / sBs
             z, c, J, f, g, lam = zt, ct, Jt, ft, gt, lam_new
-            step = float(np.abs(s[sel]).max())
+            step = float(np.abs(dz[sel]).max())  # the full step (a backtracked one says nothing of stationarity)
             rec = {"iteration": it, "constraint_violation": float(np.abs(c).max()), "step": step, "alpha": a,
                    "objective": f}
             history.append(rec)
             if progress is not None:
                 progress(it, rec)
             guard.check()
-            if rec["constraint_violation"] < tol and step < step_tol:
+            if rec["constraint_violation"] < tol and step < step_tol and a == 1.0:
                 status = "converged"
                 break
     return SqpOutcome(z=z, lam=lam, f=float(f), constraint_violation=float(np.abs(c).max()), last_step=step,

@@ -8,14 +8,17 @@ the next knot is the input; the Riccati recursion runs backwards from the statio
 trim's beat map (the manoeuvre ends on it, and the same law holds it there). The law, once per beat at its
 boundary::
 
-    c_{k+1} = c_plan,k+1 + K_k (s_k - s_plan,k, c_k - c_plan,k)   (clipped to the servos' travel)
+    c_{k+1} = c_plan,k+1 + K_k (s_k - s_plan,k, c_k - c_plan,k, i_k)   (clipped to the servos' travel)
 
-and the commands run linearly to it over the beat through the servos. Bryson weights: the deviations of
+with ``i_k`` the integral of the altitude error, and the commands run linearly to it over the beat through the
+servos. Anti-windup: the law sees at most :data:`TRACK_ALTITUDE_ERROR_LIMIT` of altitude error, and ``i`` is
+clamped at :data:`TRACK_INTEGRAL_LIMIT`. Bryson weights: the deviations of
 :data:`TRACK_MAX_DEVIATIONS` (altitude and heading included: the law brings both back) and the commands of
 :data:`~ornithopter_ocp.control.stabilize.full_state.MAX_COMMAND`. Each case (mass scaled, mass centre moved) is
 flown by CVODES (:class:`~ornithopter_ocp.control.heading.reflight.BeatFlyer`) open loop (the plan's knots) and
 closed loop from the trim's start; the final error is the Bryson-weighted norm of the deviation from the plan's
-final state.
+final state (the flight's states only), 4 s after the manoeuvre by default (and at its end). A flight that
+CVODES cannot finish (a diverging open loop) counts as an infinite error.
 """
 
 from __future__ import annotations
@@ -135,8 +138,9 @@ class HeadingTracking(Result):
 
     @property
     def worst_improvement(self) -> float:
-        """The smallest open / closed final-error ratio over the perturbed cases."""
-        return min(c["improvement"] for c in self.cases if c["mass_factor"] != 1.0 or c["mass_centre_shift_m"])
+        """The smallest open / closed final-error ratio over the perturbed cases (inf without one)."""
+        return min((c["improvement"] for c in self.cases if c["mass_factor"] != 1.0 or c["mass_centre_shift_m"]),
+                   default=math.inf)
 
     def json_fields(self, **options) -> dict:
         """``cases``, ``worst_improvement``, ``record``, ``info``."""
@@ -182,7 +186,7 @@ def _summary(flight, devs, plan, law):
     """Errors at the end of the manoeuvre and at the end of the hold (the final ones)."""
     names = list(plan.state_names)
     ipsi, iz = names.index("psi"), names.index("z_E")
-    n = law.Q.shape[0] - 1  # the integral is a state of the law, not an error of the flight
+    n = len(law.states)  # the flight's state error (the previous knot and the integral are the law's states)
     norm = lambda dv: float(np.sqrt(dv[:n] @ law.Q[:n, :n] @ dv[:n]))  # noqa: E731
     end, last = devs[plan.beats], devs[-1]
     return {"final_error": norm(last), "heading_error_deg": math.degrees(float(last[ipsi])),
@@ -226,14 +230,22 @@ def track_heading_plan(plan, trim, models, *, law: HeadingTrackingLaw, hold: flo
             fly = BeatFlyer(model, p, trim.u, plan.controls, samples_per_beat=8, rtol=rtol, atol=rtol)
             row = {"name": name, "mass_factor": factor, "mass_centre_shift_m": shift}
             for mode, closed in (("open_loop", False), ("closed_loop", True)):
-                row[mode] = _summary(*_fly(fly, trim, plan, law, st, trim.x0, closed, hold_beats), plan, law)
+                try:
+                    row[mode] = _summary(*_fly(fly, trim, plan, law, st, trim.x0, closed, hold_beats), plan, law)
+                except RuntimeError as exc:  # CVODES could not finish the flight: it diverged
+                    guard.check()
+                    row[mode] = {"final_error": math.inf, "heading_error_deg": math.nan, "altitude_error_m": math.nan,
+                                 "manoeuvre_end_error": math.nan, "max_commanded_rate_rad_s": math.nan,
+                                 "failure": str(exc).splitlines()[0][:200]}
                 guard.check()
-            row["improvement"] = row["open_loop"]["final_error"] / max(row["closed_loop"]["final_error"], 1e-300)
+            o, cl = row["open_loop"]["final_error"], row["closed_loop"]["final_error"]
+            row["improvement"] = 0.0 if math.isinf(cl) else o / max(cl, 1e-300)
             cases.append(row)
     limit = min(s.rate_limit for s in trim.model.options["servos"])
     perturbed = [c for c in cases if c["mass_factor"] != 1.0 or c["mass_centre_shift_m"]]
     worst = min(c["improvement"] for c in perturbed) if perturbed else math.inf
-    rate = max(c["closed_loop"]["max_commanded_rate_rad_s"] for c in cases)
+    rate = max((c["closed_loop"]["max_commanded_rate_rad_s"] for c in cases
+                if math.isfinite(c["closed_loop"]["max_commanded_rate_rad_s"])), default=0.0)
     checks = (Check(name="improvement", value=1.0 / worst, tolerance=1.0 / min_improvement,
                     description=f"closed / open final error of the worst perturbed case (at most 1/{min_improvement:g})"),
               Check(name="servo_rate", value=rate / limit, tolerance=1.0,

@@ -37,12 +37,25 @@ from .progress import IpoptProgress
 from .reach import reach_advice, steady_climb_rates
 from .result import PlanResult
 
-__all__ = ["PlanError", "PlanResult", "Planner", "plan_altitude_change", "PlannerSettings", "ALTITUDE_TOL"]
+__all__ = ["PlanError", "PlanResult", "Planner", "plan_altitude_change", "PlannerSettings", "ALTITUDE_TOL",
+           "min_beats"]
 
 #: the re-flight must end within this distance of the target [m]
 ALTITUDE_TOL = 0.01
 #: ... with the periodic states within this of the trim orbit [SI]
 ORBIT_TOL = 1e-3
+
+
+def min_beats(model) -> int:
+    """The fewest wingbeats of a plan: one free tail-pitch knot per end condition (the periodic states and the
+    altitude), the first and last knots being the trim's.
+
+    Parameters
+    ----------
+    model : Model
+        The planar model (with or without its tail servo).
+    """
+    return len(model.description.periodic_states) + 2
 
 
 class PlanError(SolverError):
@@ -73,6 +86,11 @@ class Planner:
             raise ValueError("trim is not verified (success=False); expected a verified trim to plan from")
         if isinstance(beats, bool) or not isinstance(beats, (int, np.integer)) or not 1 <= beats <= 4000:
             raise ValueError(f"beats = {beats!r}; expected an integer number of wingbeats in [1, 4000]")
+        fewest = min_beats(model)
+        if beats < fewest:  # refused before anything is built: IPOPT would stop at once, over-determined
+            raise ValueError(f"beats = {beats}: {beats - 1} free tail-pitch knots for {fewest - 1} end conditions "
+                             f"(the periodic states and the altitude); expected at least {fewest} wingbeats "
+                             f"({fewest * trim.period_s:g} s)")
         t0 = time.perf_counter()
         settings = settings.for_vehicle(model.vehicle)  # the rate limit of the vehicle's tail servo by default
         self.nlp = nlp = PlannerNlp(model, trim, int(beats), settings)
@@ -251,7 +269,10 @@ class Planner:
         with interruptible():
             sol = self.solver(x0=x0, p=[target, sign, scale], lbx=self.lbx, ubx=self.ubx, lbg=self.lbg,
                               ubg=self.ubg)
-        return np.asarray(sol["x"], float).ravel(), sol, self.solver.stats(), time.perf_counter() - t0
+        st = dict(self.solver.stats())
+        if not 0 <= int(st.get("iter_count", 0)) <= 10_000_000:  # IPOPT stopped before iterating: no count
+            st["iter_count"] = 0
+        return np.asarray(sol["x"], float).ravel(), sol, st, time.perf_counter() - t0
 
     def steady_climb_rates(self, samples: int = 17) -> list[tuple[float, float]]:
         """Mean climb rates of the periodic orbits at fixed tail pitch across the tail range (see

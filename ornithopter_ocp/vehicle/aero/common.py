@@ -41,9 +41,9 @@ def strips_of(vehicle: Vehicle, count: int | None = None) -> Strips:
     count : int, optional
         Number of strips; ``vehicle.aero.strips`` when omitted.
     """
+    if count is not None and (isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1):
+        raise ValueError(f"strips = {count!r}; expected an integer >= 1 (a count of strips, not rounded)")
     n = vehicle.aero.strips if count is None else int(count)
-    if n < 1:
-        raise ValueError(f"strips = {count}; expected an integer >= 1")
     semispan = vehicle.wing.semispan
     ds = semispan / n
     s = (np.arange(n) + 0.5) * ds

@@ -1,0 +1,64 @@
+"""Library and command-line inputs that used to be silently replaced, truncated or refused only after real work:
+each is now refused at once, naming the value and what was expected, and a refused command leaves no folder."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ornithopter_ocp import build_model, trim
+from ornithopter_ocp.analysis.trim import TrimProblem
+from ornithopter_ocp.cli.main import main
+from ornithopter_ocp.control.planner.planner import Planner, min_beats
+
+
+@pytest.mark.parametrize("kwargs, match", [({"intervals": 0}, "intervals = 0"), ({"degree": 0}, "degree = 0"),
+                                           ({"intervals": 2.5}, "intervals = 2.5"), ({"degree": True}, "degree")])
+def test_a_zero_or_fractional_mesh_is_refused_not_replaced_by_the_default(model, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        TrimProblem(model, **kwargs)
+
+
+def test_a_fractional_strip_count_is_refused_not_truncated(vehicle):
+    with pytest.raises(ValueError, match="strips = 2.5"):
+        build_model(vehicle, strips=2.5)
+    assert build_model(vehicle, strips=3).description is not None
+
+
+@pytest.mark.parametrize("kwargs, match", [({"guess_speed": 0.0}, "guess_speed"), ({"guess_speed": 1e300}, "guess_speed"),
+                                           ({"guess_speed": math.nan}, "guess_speed"), ({"guess_alpha": 2.0}, "guess_alpha"),
+                                           ({"tol": math.nan}, "tol"), ({"tol": -1.0}, "tol"), ({"tol": 0.0}, "tol")])
+def test_start_guesses_and_tolerances_are_checked_before_solving(model, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        trim(model, **kwargs)
+
+
+def test_a_plan_with_fewer_knots_than_end_conditions_is_refused(model, paper_trim):
+    n = min_beats(model)
+    assert n == len(model.description.periodic_states) + 2
+    with pytest.raises(ValueError, match=f"at least {n} wingbeats"):
+        Planner(model, paper_trim, n - 1, progress=None)
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["simulate", "--tail-step", "50:5", "--duration", "1"], "after the end of the flight"),
+    (["trim-curve", "--speeds", "-5", "12", "3"], "--speeds -5 12 3"),
+    (["levelup", "--free-duration", "-5", "20"], "--free-duration"),
+    (["levelup", "--duration", "0.3"], "at least 7 wingbeats"),
+    (["branches", "--parameter", "bogus"], "--parameter 'bogus'"),
+    (["sweep", "--amplitudes-deg", "95", "--no-progress"], "--amplitudes-deg"),
+    (["sweep", "--phase-range-deg", "0", "1000", "3", "--no-progress"], "--phase-range-deg"),
+    (["turn", "--heading-change-deg", "0"], "--heading-change-deg"),
+])
+def test_refused_commands_name_the_flag_and_leave_no_folder(tmp_path, capsys, argv, needle):
+    out = tmp_path / "never"
+    assert main(argv + ["--out", str(out)]) == 2
+    assert needle in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_too_few_samples_per_cycle_are_refused(capsys):
+    assert main(["wing", "--samples", "2"]) == 2  # 2 samples miss the mean lift by 7 %
+    assert "--samples" in capsys.readouterr().err
+    assert main(["wing", "--samples", "16"]) == 0
