@@ -62,3 +62,31 @@ def test_too_few_samples_per_cycle_are_refused(capsys):
     assert main(["wing", "--samples", "2"]) == 2  # 2 samples miss the mean lift by 7 %
     assert "--samples" in capsys.readouterr().err
     assert main(["wing", "--samples", "16"]) == 0
+
+
+def test_no_background_build_outlives_its_process_and_no_temp_file_is_left(tmp_path, capsys):
+    import os
+    import subprocess
+    import time
+
+    from ornithopter_ocp.core.codegen import BackgroundBuilds, _clean_stale, _compile
+
+    builds = BackgroundBuilds()
+    temp = tmp_path / ".lib.so.123.bg.tmp"
+    temp.write_text("half a library")
+    proc = subprocess.Popen(["sleep", "60"], process_group=0)
+    builds.add(proc, (temp,))
+    assert builds.cancel() == 1
+    assert proc.poll() is not None and not temp.exists()  # killed, its temp file removed
+    err = capsys.readouterr().err
+    assert "cancelled at exit" in err and "ornithopter-ocp compile" in err
+    # a failed compile leaves no temp file; stale temp files of interrupted runs are removed after an hour
+    bad = tmp_path / "bad.c"
+    bad.write_text("this is not C")
+    ok, err = _compile("gcc", ("-O0", "-fPIC", "-shared"), bad, tmp_path / "bad.so")
+    assert not ok and err and not list(tmp_path.glob(".*.tmp"))
+    old, new = tmp_path / ".x.so.9.tmp", tmp_path / ".y.so.9.tmp"
+    old.write_text(""), new.write_text("")
+    os.utime(old, (time.time() - 7200, time.time() - 7200))
+    _clean_stale(tmp_path)
+    assert not old.exists() and new.exists()

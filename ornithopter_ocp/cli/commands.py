@@ -5,11 +5,15 @@ context, run the library or a study stage, print a summary or JSON."""
 from __future__ import annotations
 
 import math
+import os
 import sys
+import time
 
 from ..analysis.wing import wing_cycle
 from ..study.stages_aero import MASS, SWEEP, run_fidelity_sweep
 from ..study.stages_flight import simulate_flight
+from ..vehicle.actuated import with_servos
+from ..vehicle.dynamics import build_model
 from ..vehicle.file import load_vehicle
 from .common import MAX_SWEEP_POINTS, check_args, check_number, context_of, emit, override, scenario_of
 from .bifurcation import BOUNDARY_HANDLERS
@@ -115,6 +119,27 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
+def _cmd_compile(args) -> int:
+    """``ornithopter-ocp compile``: the optimised (-O1) libraries of a vehicle's models, built in the foreground
+    (the models the study uses: each degree-of-freedom count, with and without wind inputs and servos)."""
+    os.environ["ORNITHOPTER_OCP_COMPILE"] = "optimised"  # this process builds at -O1 at once, nothing in background
+    vehicle = scenario_of(args).vehicle()
+    t0, built = time.perf_counter(), []
+    for dof in sorted(set(args.dof)):
+        for wind in (False, True):
+            for servos in (False, True):
+                m = build_model(vehicle, dof=dof, wind=wind)
+                m = with_servos(m) if servos else m
+                done = [m.compiled_flow()] + ([] if wind else [m.compiled_jacobian(), m.compiled_hessian()])
+                built += [c.message for c in done]
+    bad = [b for b in built if "VM" in b]
+    print(f"compile: {len(built)} libraries for {len(set(args.dof))} model families in {time.perf_counter() - t0:.0f} s "
+          f"({sum('loaded' in b for b in built)} already built)" + (f"; {len(bad)} fell back to the CasADi VM: "
+                                                                      f"{bad[0]}" if bad else ""))
+    return 2 if bad else 0
+
+
 #: subcommand -> handler(args) -> exit code
 HANDLERS: dict = {"wing": _cmd_wing, "sweep": _cmd_sweep, "mass": _cmd_mass, "simulate": _cmd_simulate,
+                  "compile": _cmd_compile,
                   **TRIM_HANDLERS, **DESIGN_HANDLERS, **BOUNDARY_HANDLERS}

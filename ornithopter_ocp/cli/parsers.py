@@ -168,6 +168,18 @@ def _levelup(sub, fmt):
                     help="free final time: plan each of these durations (whole wingbeats), keep the cheapest")
 
 
+def _compile(sub, fmt):
+    c = sub.add_parser("compile", help="build the optimised compiled libraries of a vehicle's models once",
+                       formatter_class=fmt, description="Compile the vehicle's right-hand sides and their derivatives "
+                       "at -O1 in the foreground, once (cached; measured for the shipped vehicle on 2 cores: 5.3 min for the "
+                       "eight 3-DOF libraries, longer for 6 DOF). Without it, the "
+                       "first run of a model builds at -O0 at once and starts the -O1 build in the background, "
+                       "cancelled when the command exits if it has not finished.")
+    _common(c, out=False, scenario=True)
+    c.add_argument("--dof", type=int, nargs="+", choices=[3, 6], default=[3, 6],
+                   help="degrees-of-freedom counts of the models to build")
+
+
 def _turn(sub, fmt):
     tu = sub.add_parser("turn", help="heading change: planned turn from straight trim to straight trim, re-flown, "
                         "tracked (6 DOF, servos)", formatter_class=fmt,
@@ -226,7 +238,7 @@ def _study(sub, fmt):
 
 def add_subcommands(sub, fmt) -> None:
     """Add every subcommand to ``sub``."""
-    for add in (_wing, _sweep, _flight, _trims, _levelup, _turn, _study):
+    for add in (_wing, _sweep, _flight, _trims, _levelup, _turn, _study, _compile):
         add(sub, fmt)
     add_design_commands(sub, fmt, _common)
     add_boundary_command(sub, fmt, _common)

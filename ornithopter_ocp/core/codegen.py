@@ -6,7 +6,10 @@ reference vehicle's ``flow`` + Jacobian (1 MB of C): ``-O0`` compiles in about 1
 about 38 us, ``-O1`` takes 15-20 s and evaluates in about 19 us, ``-O2`` about 21 s for the same speed.
 So a missing library is built at ``-O0`` at once and, unless ``ORNITHOPTER_OCP_BACKGROUND_COMPILE=0``,
 an ``-O1`` build is started in the background for later runs (it replaces the ``-O0`` one in the cache
-when it is done), at the lowest CPU priority; the CasADi virtual machine is the fallback when no compiler
+when it is done), at the lowest CPU priority. No build outlives its command: one still running at exit is
+cancelled with a message (:data:`BACKGROUND`), and ``ornithopter-ocp compile`` (``ORNITHOPTER_OCP_COMPILE=optimised``)
+builds the optimised libraries in the foreground instead. Temp files of interrupted builds are removed (at once,
+or by the next run when they are an hour old). The CasADi virtual machine is the fallback when no compiler
 works. (Measured later, on a slower day of the same machine, for the 2 MB ``flow`` + Jacobian of the
 paper vehicle: ``-O0`` 6 s, ``-O1`` 43 s, of which register allocation 37 s; the Jacobian evaluates in
 128 us at ``-O0`` against 37 us at ``-O1``.)
@@ -22,10 +25,12 @@ read-only cache falls back to a temporary folder with a warning.
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
 import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -39,7 +44,8 @@ import numpy as np
 
 from .interrupts import interruptible
 
-__all__ = ["CompiledFunction", "compile_function", "compile_flow", "cache_dir", "function_key"]
+__all__ = ["CompiledFunction", "compile_function", "compile_flow", "cache_dir", "function_key", "BACKGROUND",
+           "BackgroundBuilds"]
 
 _FLAGS = ("-O2", "-fPIC", "-shared")
 _FAST = "-O0"  # the immediate build of a large Function
@@ -139,13 +145,15 @@ def _generate(fn: ca.Function, folder: Path, stem: str, derivatives: bool) -> Pa
 def _compile(compiler: str, flags, src: Path, lib: Path) -> tuple[bool, str]:
     fd, tmp = tempfile.mkstemp(prefix=f".{lib.name}.", suffix=".tmp", dir=lib.parent)
     os.close(fd)
-    proc = subprocess.run([compiler, *flags, str(src), "-o", tmp, "-lm"], capture_output=True, text=True)
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        return False, proc.stderr.strip()[:300]
-    os.chmod(tmp, 0o644)
-    digest = _sha256(Path(tmp))
-    os.replace(tmp, lib)
+    try:
+        proc = subprocess.run([compiler, *flags, str(src), "-o", tmp, "-lm"], capture_output=True, text=True)
+        if proc.returncode != 0:
+            return False, proc.stderr.strip()[:300]
+        os.chmod(tmp, 0o644)
+        digest = _sha256(Path(tmp))
+        os.replace(tmp, lib)
+    finally:  # an interrupted or failed build leaves no temp file behind
+        Path(tmp).unlink(missing_ok=True)
     side_tmp = lib.with_suffix(".sha256.tmp")
     side_tmp.write_text(f"{digest}  {lib.name}\n")
     os.chmod(side_tmp, 0o644)
@@ -153,10 +161,60 @@ def _compile(compiler: str, flags, src: Path, lib: Path) -> tuple[bool, str]:
     return True, ""
 
 
+class BackgroundBuilds:
+    """The optimised builds this process started: each is cancelled (its process group killed, its temp files
+    removed) when the process exits, so that no build outlives the command that started it; one line then says
+    how to build them for good (``ornithopter-ocp compile``)."""
+
+    def __init__(self):
+        self.running: list[tuple[subprocess.Popen, tuple[Path, ...]]] = []
+        atexit.register(self.cancel)
+
+    def add(self, proc: subprocess.Popen, files: tuple[Path, ...]) -> None:
+        """Track a started build and the temp files it writes."""
+        self.running.append((proc, files))
+
+    def cancel(self) -> int:
+        """Kill the builds still running and remove their files; the number cancelled."""
+        n = 0
+        for proc, files in self.running:
+            if proc.poll() is None:
+                n += 1
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                    proc.wait(timeout=5)
+                except (OSError, subprocess.TimeoutExpired):
+                    pass
+                for f in files:
+                    f.unlink(missing_ok=True)
+        self.running.clear()
+        if n:
+            print(f"ornithopter-ocp: {n} optimised (-O1) background build(s) cancelled at exit; the -O0 libraries "
+                  "stay in use (about 2x slower). `ornithopter-ocp compile` builds the optimised ones once "
+                  "(several minutes).", file=sys.stderr)
+        return n
+
+
+#: this process's background builds (a process resource: cancelled at exit)
+BACKGROUND = BackgroundBuilds()
+
+
+def _clean_stale(folder: Path, age_s: float = 3600.0) -> None:
+    """Remove temp files and background sources older than ``age_s`` left by interrupted runs."""
+    now = time.time()
+    for pattern in (".*.tmp", ".*.tmp.sum", "*.bg.c"):
+        for f in folder.glob(pattern):
+            try:
+                if now - f.stat().st_mtime > age_s:
+                    f.unlink()
+            except OSError:
+                pass
+
+
 def _background(compiler: str, flags, src: Path, lib: Path) -> None:
-    """Start a detached compile of ``src`` into ``lib`` (with its sidecar) at the lowest CPU priority; it
-    outlives this process."""
-    tmp = lib.with_name(f".{lib.name}.bg.tmp")
+    """Start a compile of ``src`` into ``lib`` (with its sidecar) at the lowest CPU priority; it is cancelled
+    when this process exits if it has not finished (:class:`BackgroundBuilds`)."""
+    tmp = lib.with_name(f".{lib.name}.{os.getpid()}.bg.tmp")  # one per process: concurrent runs do not collide
     q = shlex.quote
     script = (f"{q(compiler)} {' '.join(q(f) for f in flags)} {q(str(src))} -o {q(str(tmp))} -lm && "
               f"chmod 644 {q(str(tmp))} && sha256sum {q(str(tmp))} | cut -d' ' -f1 > {q(str(tmp))}.sum && "
@@ -169,10 +227,11 @@ def _background(compiler: str, flags, src: Path, lib: Path) -> None:
     # 50-70 % of a core each during a first `reproduce`)
     nice = ["nice", "-n", "19"] if shutil.which("nice") else []
     try:
-        subprocess.Popen([*nice, "sh", "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                         process_group=0)
+        proc = subprocess.Popen([*nice, "sh", "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                process_group=0)
     except OSError:
-        pass
+        return
+    BACKGROUND.add(proc, (tmp, Path(f"{tmp}.sum"), src))
 
 
 def function_key(fn: ca.Function) -> str:
@@ -217,8 +276,10 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     """
     say = log or (lambda _msg: None)
     folder = _writable(Path(directory) if directory is not None else cache_dir(), say)
+    _clean_stale(folder)
+    optimised = os.environ.get("ORNITHOPTER_OCP_COMPILE", "") == "optimised"  # `ornithopter-ocp compile`
     if background is None:
-        background = os.environ.get("ORNITHOPTER_OCP_BACKGROUND_COMPILE", "1") != "0"
+        background = os.environ.get("ORNITHOPTER_OCP_BACKGROUND_COMPILE", "1") != "0" and not optimised
     base_flags = tuple(f for f in flags if not f.startswith("-O"))
     opt = next((f for f in flags if f.startswith("-O")), "-O2")
     tag = " ".join((compiler, *base_flags, ca.__version__, "derivatives" if derivatives else ""))
@@ -229,7 +290,7 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     best_level = _BEST if derivatives else opt
     if not derivatives and fn.n_instructions() > 20_000:
         best_level = _BEST
-    for level in (best_level, _FAST):
+    for level in (best_level,) if optimised else (best_level, _FAST):  # `compile` replaces an -O0 build
         lib = folder / f"{stem}{level}.so"
         if _verified(lib, say):
             ext = ca.external(fn.name(), str(lib), ext_opts)
@@ -244,7 +305,7 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     with tempfile.TemporaryDirectory(dir=folder) as tmp:
         src = _generate(fn, Path(tmp), stem, derivatives)
         large = src.stat().st_size > _LARGE
-        level = _FAST if large and best_level != _FAST else best_level
+        level = _FAST if large and best_level != _FAST and not optimised else best_level
         estimate = max(1, round(src.stat().st_size / (700_000 if level == _FAST else 60_000)))
         say(f"compiling {fn.name()} to C (once, about {estimate} s at {level})")
         lib = folder / f"{stem}{level}.so"
