@@ -90,3 +90,18 @@ def test_no_background_build_outlives_its_process_and_no_temp_file_is_left(tmp_p
     os.utime(old, (time.time() - 7200, time.time() - 7200))
     _clean_stale(tmp_path)
     assert not old.exists() and new.exists()
+
+
+def test_a_file_size_limit_ends_in_one_line_not_a_traceback(tmp_path):
+    import resource
+    import subprocess
+    import sys
+
+    def limit():  # 20 kB: the figure cannot be written
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    out = subprocess.run([sys.executable, "-m", "ornithopter_ocp", "mass", "--out", str(tmp_path / "m")],
+                         capture_output=True, text=True, timeout=120, preexec_fn=limit)
+    assert out.returncode == 1
+    assert "File too large" in out.stderr and "Traceback" not in out.stderr
+    assert not list((tmp_path / "m").glob("*.tmp")) and not list((tmp_path / "m").glob(".*.tmp"))
