@@ -105,3 +105,20 @@ def test_a_file_size_limit_ends_in_one_line_not_a_traceback(tmp_path):
     assert out.returncode == 1
     assert "File too large" in out.stderr and "Traceback" not in out.stderr
     assert not list((tmp_path / "m").glob("*.tmp")) and not list((tmp_path / "m").glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("case", ["blows_up", "nan", "huge_period"])
+def test_an_ode_that_blows_up_or_returns_nan_stops_at_once_with_an_orbit_error(case):
+    import time
+
+    import casadi as ca
+
+    import ornithopter_ocp as oo
+
+    t, x = ca.SX.sym("t"), ca.SX.sym("x")
+    rhs = {"blows_up": x**2 + 1, "nan": ca.sqrt(-1 - x**2), "huge_period": -x + ca.sin(t)}[case]
+    ode = ca.Function(f"ode_{case}", [t, x], [rhs])
+    t0 = time.perf_counter()
+    with pytest.raises(oo.OrbitError, match="x_guess"):
+        oo.periodic_orbit(ode, [0.5], period=1e300 if case == "huge_period" else 1.0)
+    assert time.perf_counter() - t0 < 10.0  # it used to run past 120 s, printing millions of warnings

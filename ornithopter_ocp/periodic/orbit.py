@@ -169,10 +169,24 @@ def _trajectory(system: PeriodicSystem, x0, p, t_end: float, n_out: int):
     t, x, pp = sym("t"), sym("x", system.nx), sym("p", len(system.description.params))
     xdot, _ = system.evaluate(t, x, pp)
     grid = np.linspace(0.0, t_end, n_out)
+    # a NaN or Inf in the right-hand side stops the flight at once (CVODES would otherwise retry ever smaller
+    # steps, for minutes, each with a warning)
     integ = ca.integrator("transient", "cvodes", {"x": x, "t": t, "p": pp, "ode": xdot}, 0.0, grid[1:].tolist(),
-                          {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 10_000_000})
-    with interruptible():
-        X = np.asarray(integ(x0=x0, p=p)["xf"], float)
+                          {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 10_000_000, "regularity_check": True,
+                           "show_eval_warnings": False})
+    with interruptible() as guard:
+        try:
+            X = np.asarray(integ(x0=x0, p=p)["xf"], float)
+        except RuntimeError as exc:
+            guard.check()  # an interrupt inside CVODES is an interrupt, not a failed flight
+            reason = str(exc).strip().splitlines()[-1][:200]
+            raise OrbitError("periodic_orbit", "the flight from x_guess failed", 0, {}, None,
+                             f"CVODES could not integrate the ODE from x_guess over {t_end:g} s ({reason}): the ODE "
+                             "may return NaN or Inf there or blow up in finite time; check it at x_guess, or give "
+                             "samples (t, X) of one period") from None
+    if not np.all(np.isfinite(X)):
+        raise OrbitError("periodic_orbit", "the flight from x_guess is not finite", 0, {}, None,
+                         "The ODE's solution from x_guess leaves the finite numbers; check the ODE and x_guess")
     return grid, np.hstack([np.asarray(x0, float)[:, None], X])
 
 
