@@ -105,12 +105,11 @@ def _cmd_modes(args) -> int:
     data["dof"] = ctx.dof
     data["comparison"] = compare_with_paper(res, ctx.scenario, ctx.vehicle.air.gravity)
     sfx = _dof_suffix(ctx)
-    ctx.write_json(f"modes{sfx}.json", data)
-
     ctx.save_figure(plot_multipliers(res), f"modes{sfx}_multipliers.png")
     ctx.save_figure(plot_mode_shapes(res), f"modes{sfx}_shapes.png")
     if ctx.dof == 6:
         ctx.save_figure(plot_lateral_modes(res), "modes_lateral_shapes.png")
+    ctx.write_json(f"modes{sfx}.json", data)  # last: a complete JSON means the figures are there too
     lines = [f"modes ({args.case} trim, {ctx.dof} DOF, {r.means['airspeed']:.3f} m/s): {res.record.describe()}"]
     for m in res.modes:
         lines.append(f"  {m.label}{' (' + m.plane + ')' if m.plane else ''}: |mu| {abs(m.multiplier):.6f}, "

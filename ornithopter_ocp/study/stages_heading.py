@@ -72,9 +72,9 @@ def heading_stage(ctx: StudyContext, *, heading_change_deg: float = DEFAULT_HEAD
             lines.append(f"    {c['name']}: heading error {o['heading_error_deg']:+.2f} -> {cl['heading_error_deg']:+.2f} "
                          f"deg, altitude error {o['altitude_error_m']:+.3f} -> {cl['altitude_error_m']:+.3f} m "
                          f"(open -> closed)")
-    ctx.write_json(f"{name}.json", data)
     if plan.flight:  # a plan that did not converge has no re-flight to draw
         ctx.save_figure(plot_heading_change(data), f"{name}.png")
+    ctx.write_json(f"{name}.json", data)  # last: a complete JSON means the figure is there too
     return StageResult("heading", "\n".join(lines), ctx.take_files(), data, plan, 0 if ok else 2)
 
 

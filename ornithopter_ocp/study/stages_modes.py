@@ -48,10 +48,10 @@ def _modes(ctx: StudyContext) -> StageResult:
     data = res.to_json()
     data["case"] = "paper"
     data["comparison"] = compare_with_paper(res, ctx.scenario, ctx.vehicle.air.gravity)
-    ctx.write_json("modes.json", data)
     for fn, name in ((plot_multipliers, "modes_multipliers.png"), (plot_exponent_continuation, "modes_continuation.png"),
                      (plot_mode_shapes, "modes_shapes.png"), (plot_mode_growth, "modes_growth.png")):
         ctx.save_figure(fn(res), name)
+    ctx.write_json("modes.json", data)  # last: a complete JSON means the figures are there too
     lines = [f"modes (paper trim, {1 / trim.period_s:g} Hz, {trim.means['airspeed']:.3f} m/s) -> {ctx.out}: "
              f"{res.record.describe()}"]
     for m in res.modes:
