@@ -122,3 +122,41 @@ def test_an_ode_that_blows_up_or_returns_nan_stops_at_once_with_an_orbit_error(c
     with pytest.raises(oo.OrbitError, match="x_guess"):
         oo.periodic_orbit(ode, [0.5], period=1e300 if case == "huge_period" else 1.0)
     assert time.perf_counter() - t0 < 10.0  # it used to run past 120 s, printing millions of warnings
+
+
+_DAMAGED_RUN = """
+import sys, casadi as ca, numpy as np
+from ornithopter_ocp.core.codegen import compile_function
+x = ca.SX.sym("x", 3)
+fn = ca.Function("damage_probe", [x], [ca.sin(x) * 2.5])
+msgs = []
+cf = compile_function(fn, directory=sys.argv[1], log=msgs.append, background=False)
+ok = np.allclose(np.asarray(cf.function([0.1, 0.2, 0.3])).ravel(), 2.5 * np.sin([0.1, 0.2, 0.3]))
+print(cf.compiled, cf.cached, ok, "|".join(msgs))
+"""
+
+
+@pytest.mark.parametrize("damage", ["cut", "random"])
+def test_a_damaged_library_with_a_forged_checksum_is_caught_in_a_child_and_rebuilt(tmp_path, damage):
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    run = [sys.executable, "-c", _DAMAGED_RUN, str(tmp_path)]
+    first = subprocess.run(run, capture_output=True, text=True, timeout=120)
+    assert first.returncode == 0 and first.stdout.startswith("True False True"), first.stderr[-500:]
+    lib = next(tmp_path.glob("damage_probe_*.so"))
+    data = lib.read_bytes()
+    bad = data[: len(data) // 2] if damage == "cut" else np.random.default_rng(1).bytes(len(data))
+    tmp = tmp_path / "bad.tmp.so"
+    tmp.write_bytes(bad)
+    os.replace(tmp, lib)
+    lib.with_suffix(".sha256").write_text(f"{hashlib.sha256(bad).hexdigest()}  {lib.name}\n")  # forged to match
+    again = subprocess.run(run, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stderr[-500:]  # it used to die of a Bus error (exit 135)
+    compiled, cached, ok, msgs = again.stdout.strip().split(" ", 3)
+    assert (compiled, cached, ok) == ("True", "False", "True")  # rebuilt, right numbers
+    assert "does not load (damaged)" in msgs

@@ -18,7 +18,9 @@ Cache (``$ORNITHOPTER_OCP_CACHE``, else ``$XDG_CACHE_HOME/ornithopter-ocp``, els
 ``~/.cache/ornithopter-ocp``): the file name holds a hash of the serialised Function, the CasADi
 version and the compiler flags, so a changed model never loads a stale library. Every library has
 a ``.sha256`` sidecar written after the compile; a library whose checksum does not match (truncated,
-swapped, edited) is rebuilt with a message, and a loaded library is compared with the original
+swapped, edited) is rebuilt with a message. A library whose content this process did not build is first loaded
+in a child process (a damaged one crashes the child, not the run, and is rebuilt); the ``.loaded`` marker keeps
+the checksum that loaded, so this is done once per content. A loaded library is compared with the original
 Function at a test point before it is used. Files are written atomically with mode 0644; a
 read-only cache falls back to a temporary folder with a warning.
 """
@@ -100,18 +102,48 @@ def _writable(folder: Path, log: Callable[[str], None]) -> Path:
         return fallback
 
 
-def _verified(lib: Path, log) -> bool:
-    """The library exists and matches its checksum sidecar (a mismatch removes both)."""
-    side = lib.with_suffix(".sha256")
+_CHILD_LOAD = ("import sys, casadi as ca; f = ca.external(sys.argv[1], sys.argv[2]); "
+               "print(f.n_in(), f.n_out())")
+
+
+def _loads_in_a_child(name: str, lib: Path) -> bool:
+    """Load the library in a child process: a damaged one (a Bus error, a bad ELF) crashes the child, not us."""
+    try:
+        proc = subprocess.run([sys.executable, "-c", _CHILD_LOAD, name, str(lib)], capture_output=True, text=True,
+                              timeout=120)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return proc.returncode == 0
+
+
+def _verified(lib: Path, log, name: str | None = None) -> bool:
+    """The library exists, matches its checksum sidecar and (once per content: the ``.loaded`` marker holds the
+    checksum it was loaded with) loads in a child process; otherwise the files are removed."""
+    side, marker = lib.with_suffix(".sha256"), lib.with_suffix(".loaded")
     if not lib.exists():
         return False
     try:
-        ok = side.exists() and side.read_text().split()[0] == _sha256(lib)
+        digest = _sha256(lib)
+        ok = side.exists() and side.read_text().split()[0] == digest
     except (OSError, IndexError):
-        ok = False
+        ok, digest = False, ""
+    why = "does not match its checksum (truncated or replaced)"
+    if ok and name is not None:
+        try:
+            known = marker.read_text().strip() == digest
+        except OSError:
+            known = False
+        if not known:
+            ok = _loads_in_a_child(name, lib)
+            why = "does not load (damaged)"
+            if ok:
+                try:
+                    marker.write_text(digest + "\n")
+                except OSError:
+                    pass
     if not ok:
-        log(f"compiled library {lib} does not match its checksum (truncated or replaced): rebuilding it")
-        for f in (lib, side):
+        log(f"compiled library {lib} {why}: rebuilding it")
+        for f in (lib, side, marker):
             try:
                 f.unlink()
             except OSError:
@@ -292,7 +324,7 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
         best_level = _BEST
     for level in (best_level,) if optimised else (best_level, _FAST):  # `compile` replaces an -O0 build
         lib = folder / f"{stem}{level}.so"
-        if _verified(lib, say):
+        if _verified(lib, say, fn.name()):
             ext = ca.external(fn.name(), str(lib), ext_opts)
             if _probe_agrees(fn, ext):
                 return CompiledFunction(ext, True, True, 0.0, f"loaded {lib}", (*base_flags, level))
@@ -320,6 +352,10 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     ext = ca.external(fn.name(), str(lib), ext_opts)
     if not _probe_agrees(fn, ext):
         return CompiledFunction(fn, False, False, dt, f"compiled {lib} disagrees with the model: using the CasADi VM")
+    try:  # built and loaded here: later runs need no child-process check of it
+        lib.with_suffix(".loaded").write_text(_sha256(lib) + "\n")
+    except OSError:
+        pass
     return CompiledFunction(ext, True, False, dt, f"compiled {lib} in {dt:.1f} s", (*base_flags, level))
 
 
