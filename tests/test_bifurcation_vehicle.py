@@ -14,6 +14,7 @@ from ornithopter_ocp.design.boundary import refine_boundary
 LEVEL_AT_8 = {"free": ("tail_pitch", "frequency"), "targets": {"mean_airspeed": 8.0, "mean_climb_rate": 0.0}}
 
 
+@pytest.mark.slow  # about 13 s: a continuation and a bisection of the vehicle
 def test_the_divergence_of_level_trims_in_mass_centre_matches_the_design_map_bisection(paper_trim):
     """Level flight at 8 m/s with tail pitch and frequency free, the body mass centre moved aft: a real multiplier
     passes +1 (the trims go on, aperiodically unstable). The design map finds the same point by bisecting between

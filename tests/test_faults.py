@@ -136,7 +136,7 @@ print(cf.compiled, cf.cached, ok, "|".join(msgs))
 """
 
 
-@pytest.mark.parametrize("damage", ["cut", "random"])
+@pytest.mark.parametrize("damage", ["cut", pytest.param("random", marks=pytest.mark.slow)])
 def test_a_damaged_library_with_a_forged_checksum_is_caught_in_a_child_and_rebuilt(tmp_path, damage):
     import hashlib
     import os

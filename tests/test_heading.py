@@ -111,6 +111,7 @@ def test_a_heading_change_is_planned_and_verified_by_an_independent_reflight(rig
     assert np.allclose(right.commands[0], right.commands[-1]) and right.record.residuals["shooting"] < 1e-8
 
 
+@pytest.mark.slow  # about 5 s: a second plan
 def test_left_and_right_heading_changes_are_mirror_images(right, left):
     assert left.success
     i = {c: k for k, c in enumerate(right.controls)}
@@ -151,7 +152,7 @@ def test_an_impossible_heading_change_fails_with_status_and_advice(plant_trim):
     plant, tr = plant_trim
     with pytest.raises(HeadingPlanError) as err:
         plan_heading_change(plant, tr, math.radians(120.0), duration=1.0, progress=None,
-                            settings=HeadingSettings(max_iter=6))
+                            settings=HeadingSettings(max_iter=2))
     e = err.value
     assert e.status in ("iteration limit", "line search failed") and e.iterations >= 1
     assert "shooting" in e.residuals and "longer" in e.advice

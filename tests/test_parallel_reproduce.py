@@ -16,7 +16,7 @@ import pytest
 from ornithopter_ocp.cli.main import main
 from ornithopter_ocp.study.reproduce import default_jobs, reproduce
 
-STAGES = ["levelup", "modes", "mass"]  # with the trim they need: two independent chains after it
+STAGES = ["simulate", "modes", "mass"]  # and the trim that modes needs: stages with and without a dependency
 
 
 def _files(folder):
@@ -35,8 +35,7 @@ def test_two_workers_write_the_files_of_a_serial_run(tmp_path):
     # a quick run says so at the top of its report, naming the stages
     assert "> **A quick run** (`reproduce --quick`, every stage)" in (serial / "REPORT.md").read_text()
     log = out.getvalue()
-    # the trim ran before the stages that need it; all four ran
-    assert log.index("trim: done") < log.index("levelup: running")
+    # the trim ran before the stage that needs it; all four ran
     assert log.index("trim: done") < log.index("modes: running")
     assert log.count(": done in") == 4
     assert not multiprocessing.active_children()

@@ -68,6 +68,7 @@ def test_a_warm_start_from_a_nearby_target_needs_fewer_iterations(planner, climb
     assert np.abs(warm.tail_pitch - cold.tail_pitch).max() < 1e-5
 
 
+@pytest.mark.slow  # about 14 s: six plans in a loop
 def test_warm_starts_in_a_loop_over_climbs_and_descents(planner, h0):
     """Each plan starts from the previous one scaled to the new change (also across climb -> descent) and
     lands on the plan a cold start finds."""

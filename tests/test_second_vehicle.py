@@ -30,6 +30,7 @@ def test_it_is_another_vehicle():
     assert big.tail.hinge_x != ref.tail.hinge_x
 
 
+@pytest.mark.slow  # about 17 s: trim, modes and a level-up of a second vehicle
 def test_trim_modes_and_levelup(out, capsys):
     trim = _run(capsys, "trim", "--out", str(out))
     assert trim["success"] and trim["periodicity_residual"] < 1e-8
