@@ -100,6 +100,7 @@ def test_cli_bad_input_exit_2(tmp_path, capsys):
     assert "frequency" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # about 12 s: a design optimisation through the CLI
 def test_one_key_optimisation_lowers_power_within_bound(tmp_path, capsys):
     # the mass centre forward lowers the power but raises the phugoid's |mu|: the bound is active
     bound = 0.966

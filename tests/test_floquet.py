@@ -103,7 +103,7 @@ def test_modes_are_labelled_and_resolved(paper_trim, paper_modes):
         assert len(m.candidate_periods_s) == 2 and m.period_s in m.candidate_periods_s
 
 
-@pytest.mark.parametrize("steps", [2, 4, 8, 16])
+@pytest.mark.parametrize("steps", [pytest.param(2, marks=pytest.mark.slow), 4, pytest.param(8, marks=pytest.mark.slow), 16])
 def test_mode_periods_do_not_depend_on_the_continuation_steps(model, paper_trim, paper_modes, steps):
     """The settings that flipped the short period between 0.289 s and its 0.220 s alias."""
     f = vehicle_floquet(model, paper_trim, verify=True, continuation_steps=steps, refine=False, confirm=False)
