@@ -14,7 +14,34 @@ The public surface, ``import ornithopter_ocp as oo``::
 SI units and radians throughout; degrees only in vehicle/scenario files and CLI flags named ``*_deg``.
 """
 
-from . import _compat
+import os as _os
+import signal as _signal
+import sys as _sys
+import threading as _threading
+
+
+def _quiet_interrupt_while_starting():
+    """A Ctrl-C while the tool (the ``ornithopter-ocp`` script, or ``python -m ornithopter_ocp``: argv[0] is "-m"
+    while the package imports) is still importing, about a second, ends it in one line with exit 130 instead of an
+    import traceback. Installed only then, and only over the default handler; returns the function that restores
+    the previous handler at the end of this import (a library import is untouched)."""
+    name = _os.path.basename(_sys.argv[0]) if _sys.argv else ""
+    if name not in ("ornithopter-ocp", "-m") or _threading.current_thread() is not _threading.main_thread() or \
+            _signal.getsignal(_signal.SIGINT) is not _signal.default_int_handler:
+        return lambda: None
+
+    def interrupted(signum, frame):  # pragma: no cover - exercised in a child process by the tests
+        _sys.stderr.write("ornithopter-ocp: interrupted while starting (nothing recorded as done)\n")
+        _sys.stderr.flush()
+        _os._exit(130)
+
+    previous = _signal.signal(_signal.SIGINT, interrupted)
+    return lambda: _signal.signal(_signal.SIGINT, previous)
+
+
+_restore_sigint = _quiet_interrupt_while_starting()
+
+from . import _compat  # noqa: E402  (after the guard: the imports below take about a second)
 from .analysis.modes import floquet
 from .analysis.simulate import SimulationResult, simulate, simulate_cvodes
 from .analysis.trim import TRIM_MESH, TrimError, TrimProblem, TrimResult, TrimWarning, trim
@@ -117,3 +144,6 @@ __all__ = [
     "BoundaryCurve",
     "continue_boundary",
 ]
+
+_restore_sigint()
+del _restore_sigint, _quiet_interrupt_while_starting, _os, _signal, _sys, _threading

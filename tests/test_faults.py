@@ -160,3 +160,21 @@ def test_a_damaged_library_with_a_forged_checksum_is_caught_in_a_child_and_rebui
     compiled, cached, ok, msgs = again.stdout.strip().split(" ", 3)
     assert (compiled, cached, ok) == ("True", "False", "True")  # rebuilt, right numbers
     assert "does not load (damaged)" in msgs
+
+
+@pytest.mark.parametrize("delay", [0.2, 0.6])
+def test_ctrl_c_while_the_tool_starts_is_one_line_and_exit_130(tmp_path, delay):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "ornithopter_ocp", "modes", "--out", str(tmp_path / "m")],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(delay)  # while the package imports (about a second), or just after
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-1000:]
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and "interrupted" in err
+    assert not (tmp_path / "m" / "modes.json").exists()
