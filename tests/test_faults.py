@@ -178,3 +178,28 @@ def test_ctrl_c_while_the_tool_starts_is_one_line_and_exit_130(tmp_path, delay):
     assert proc.returncode == 130, err[-1000:]
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and "interrupted" in err
     assert not (tmp_path / "m" / "modes.json").exists()
+
+
+def test_a_ctrl_c_inside_cvodes_prints_no_native_dump(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    script = ("import sys, numpy as np, casadi as ca\n"
+              "from ornithopter_ocp.periodic.monodromy import monodromy_sensitivity\n"
+              "t, x, p = ca.SX.sym('t'), ca.SX.sym('x', 2), ca.SX.sym('p', 1)\n"
+              "ode = ca.Function('slow', [t, x, p], [ca.vertcat(x[1], -p[0] * ca.sin(x[0]) + 0.3 * ca.cos(40 * t))])\n"
+              "print('START', flush=True)\n"
+              "try:\n"
+              "    monodromy_sensitivity(ode, [0.5, 0.0], [9.0], 0.0, 2.0e4, rtol=1e-12, atol=1e-12)\n"
+              "except KeyboardInterrupt:\n"
+              "    print('INTERRUPTED', flush=True)\n")
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert proc.stdout.readline().strip() == "START"
+    time.sleep(1.0)  # inside CVODES
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert "INTERRUPTED" in out
+    assert "Input 0" not in err and len(err.strip().splitlines()) <= 1, err[:800]

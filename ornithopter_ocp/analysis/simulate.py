@@ -15,7 +15,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from ..core.interrupts import interruptible
+from ..core.interrupts import interruptible, native_output_held
 from ..vehicle.dynamics import Model
 from ..vehicle.tail_schedule import TailSchedule
 from .simulation_result import SimulationResult, control_rows, flight_outputs
@@ -237,7 +237,7 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
     tic = time.perf_counter()
     xs = [x0[None, :]] if abs(t_out[0] - t0) < 1e-12 else []
     xa = x0
-    with interruptible():  # CVODES turns a Ctrl-C in its right-hand side into an error: re-raised as one
+    with interruptible() as guard, native_output_held(guard):  # a Ctrl-C: re-raised, CVODES's dump dropped
         for a, b in zip(edges[:-1], edges[1:]):
             inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]
             grid = np.unique(np.concatenate([inside, [b]]))

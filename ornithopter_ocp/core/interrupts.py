@@ -9,11 +9,14 @@ a CasADi solver runs inside :func:`interruptible`, which notes a SIGINT and re-r
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
+import tempfile
 import threading
 from contextlib import contextmanager
 
-__all__ = ["interruptible", "InterruptState"]
+__all__ = ["interruptible", "InterruptState", "native_output_held"]
 
 
 class InterruptState:
@@ -70,3 +73,44 @@ def interruptible():
     finally:
         signal.signal(signal.SIGINT, previous)
     state.check()
+
+
+@contextmanager
+def native_output_held(state: InterruptState | None = None):
+    """Hold what native code (CVODES, CasADi's C++) writes to the process's stderr during the block: replayed when
+    the block ends normally or with an error, dropped when it ends by a Ctrl-C (an interrupted CVODES run prints
+    its failure and every input of the failing Function, some sixty lines, before the interrupt can end the run).
+
+    Parameters
+    ----------
+    state : InterruptState, optional
+        The guard's state: when it noted a SIGINT, the held output is dropped even if the block returned.
+    """
+    try:
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):  # no real stderr (a captured one): nothing to hold
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(fd)
+    hold = tempfile.TemporaryFile()
+    os.dup2(hold.fileno(), fd)
+    interrupted = False
+    try:
+        yield
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
+    finally:
+        try:
+            sys.stderr.flush()
+        except (OSError, ValueError):
+            pass
+        os.dup2(saved, fd)
+        os.close(saved)
+        if not interrupted and not (state is not None and state.hit):
+            hold.seek(0)
+            data = hold.read()
+            if data:
+                os.write(fd, data)
+        hold.close()

@@ -19,7 +19,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..core.interrupts import interruptible
+from ..core.interrupts import interruptible, native_output_held
 from .collocation import coefficients
 
 __all__ = ["monodromy_sensitivity", "interval_condensation", "interval_transition_matrices", "propagate_nodes",
@@ -58,7 +58,7 @@ def monodromy_sensitivity(ode: ca.Function, x0, p, t0: float, period: float, *, 
     ps = ca.MX.sym("p", ode.size1_in(2))
     xf = integ(x0=xs, p=ps)["xf"]
     fn = ca.Function("monodromy_sens", [xs, ps], [ca.jacobian(xf, xs), xf])
-    with interruptible():
+    with interruptible() as guard, native_output_held(guard):  # a Ctrl-C: no CVODES dump, just the interrupt
         phi, xe = fn(np.asarray(x0, float), np.asarray(p, float))
     return np.array(phi), np.array(xe).ravel()
 

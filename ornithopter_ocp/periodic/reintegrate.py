@@ -13,7 +13,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..core.interrupts import interruptible
+from ..core.interrupts import interruptible, native_output_held
 
 __all__ = ["Reintegrator"]
 
@@ -63,7 +63,7 @@ class Reintegrator:
         """
         x0 = np.asarray(x0, float).ravel()
         xa0 = np.concatenate([x0, np.zeros(len(self.outputs))])
-        with interruptible():
+        with interruptible() as guard, native_output_held(guard):  # a Ctrl-C: no CVODES dump, just the interrupt
             xf = np.asarray(self.integrator(x0=xa0, p=np.concatenate([np.asarray(p, float).ravel(), [period]]))["xf"],
                             float).ravel()
         return xf[:self.nx], dict(zip(self.outputs, (xf[self.nx:] / period).tolist()))
