@@ -92,6 +92,7 @@ def test_no_background_build_outlives_its_process_and_no_temp_file_is_left(tmp_p
     assert not old.exists() and new.exists()
 
 
+@pytest.mark.slow  # a child process: about 3 s
 def test_a_file_size_limit_ends_in_one_line_not_a_traceback(tmp_path):
     import resource
     import subprocess
@@ -162,7 +163,7 @@ def test_a_damaged_library_with_a_forged_checksum_is_caught_in_a_child_and_rebui
     assert "does not load (damaged)" in msgs
 
 
-@pytest.mark.parametrize("delay", [0.2, 0.6])
+@pytest.mark.parametrize("delay", [0.2, pytest.param(0.6, marks=pytest.mark.slow)])
 def test_ctrl_c_while_the_tool_starts_is_one_line_and_exit_130(tmp_path, delay):
     import signal
     import subprocess
@@ -180,6 +181,7 @@ def test_ctrl_c_while_the_tool_starts_is_one_line_and_exit_130(tmp_path, delay):
     assert not (tmp_path / "m" / "modes.json").exists()
 
 
+@pytest.mark.slow  # a child process: about 4 s
 def test_a_ctrl_c_inside_cvodes_prints_no_native_dump(tmp_path):
     import signal
     import subprocess
