@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from ornithopter_ocp import build_model, trim
@@ -205,3 +206,60 @@ def test_a_ctrl_c_inside_cvodes_prints_no_native_dump(tmp_path):
     out, err = proc.communicate(timeout=60)
     assert "INTERRUPTED" in out
     assert "Input 0" not in err and len(err.strip().splitlines()) <= 1, err[:800]
+
+
+@pytest.fixture
+def no_worker_cluster():
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None, silence_logs=50)
+    yield cluster
+    try:
+        cluster.close()
+    except Exception:  # noqa: BLE001  (already closed by the test)
+        pass
+
+
+@pytest.mark.slow  # a Dask scheduler: about 10 s
+def test_a_study_with_no_dask_worker_stops_within_the_stated_time(no_worker_cluster, monkeypatch):
+    import time
+
+    from ornithopter_ocp.design import executor
+    from ornithopter_ocp.design.map import design_spec
+
+    monkeypatch.setattr(executor, "NO_WORKER_TIMEOUT_S", 3.0)
+    spec = design_spec(["body.mass_centre_x_m=-0.012:-0.008:2"], speed_mps=8.0, chunk_size=1)
+    done = []
+    t0 = time.monotonic()
+    with pytest.raises(executor.SchedulerError, match="no Dask worker for 3 s with 2 chunk"):
+        executor.run_chunks(spec, {0: [0], 1: [1]}, lambda n, r: done.append(n),
+                            scheduler=no_worker_cluster.scheduler_address)
+    assert 3.0 <= time.monotonic() - t0 < 20.0 and not done
+
+
+@pytest.mark.slow  # a Dask scheduler: about 10 s
+def test_an_unreachable_scheduler_is_one_line_within_seconds(tmp_path, capsys):
+    import time
+
+    pytest.importorskip("distributed")
+    t0 = time.monotonic()
+    code = main(["design-map", "--scheduler", "tcp://127.0.0.1:9", "--vary", "body.mass_centre_x_m=-0.012:-0.008:2",
+                 "--out", str(tmp_path / "d")])
+    assert code == 1 and time.monotonic() - t0 < 30.0
+    err = capsys.readouterr().err
+    assert "no Dask scheduler answered" in err and "Traceback" not in err
+
+
+@pytest.mark.slow  # a Dask scheduler closed mid-study: about 10 s
+def test_a_scheduler_lost_mid_study_is_one_error_and_keeps_the_finished_chunks():
+    import threading
+    import time
+
+    distributed = pytest.importorskip("distributed")
+    from ornithopter_ocp.design import executor
+    from ornithopter_ocp.design.map import design_spec
+
+    cluster = distributed.LocalCluster(n_workers=0, processes=True, dashboard_address=None, silence_logs=50)
+    spec = design_spec(["body.mass_centre_x_m=-0.012:-0.008:2"], speed_mps=8.0, chunk_size=1)
+    threading.Thread(target=lambda: (time.sleep(2.0), cluster.close()), daemon=True).start()
+    with pytest.raises(executor.SchedulerError, match="lost the Dask scheduler with 2 chunk"):
+        executor.run_chunks(spec, {0: [0], 1: [1]}, lambda n, r: None, scheduler=cluster.scheduler_address)

@@ -85,6 +85,9 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         _safe_stdout()
         return 0
+    except ConnectionError as exc:  # a Dask scheduler or its workers gone: the message says what is kept
+        print(f"ornithopter-ocp {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except OSError as exc:  # a full disk, a file-size limit, a folder that became read-only: one line, no traceback
         print(f"ornithopter-ocp {args.command}: error: {exc.strerror or exc} "
               f"({exc.filename or 'a file'}); nothing half-written is kept (files are written atomically)",

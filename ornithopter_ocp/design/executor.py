@@ -4,19 +4,39 @@
 Dask is optional (the ``[distributed]`` extra): it is imported only for the non-serial schedulers.
 Tasks are the module-level :func:`~ornithopter_ocp.design.run.run_chunk`; each finished chunk is handed
 to ``on_done`` in this process (which stores it), so a Ctrl-C loses at most the chunks still running.
+
+Faults end in one :class:`SchedulerError` line, never a hang or a traceback, and keep every finished chunk for
+a rerun: a scheduler that cannot be reached within :data:`CONNECT_TIMEOUT_S`; no worker left for
+:data:`NO_WORKER_TIMEOUT_S` (the scheduler waits for workers forever); a scheduler lost mid-run; a chunk whose
+workers kept dying (Dask retries a task on another worker before it gives up: the chunks it gave up are named).
 """
 
 from __future__ import annotations
 
+import logging
+import time
+from concurrent.futures import CancelledError
+from contextlib import contextmanager
 from typing import Callable
 
 from ..core.interrupts import interruptible
 from .run import DesignSpec, run_chunk
 
-__all__ = ["check_scheduler", "run_chunks", "SCHEDULERS"]
+__all__ = ["check_scheduler", "run_chunks", "SCHEDULERS", "SchedulerError", "CONNECT_TIMEOUT_S",
+           "NO_WORKER_TIMEOUT_S"]
 
 SCHEDULERS = ("serial", "local")
 MAX_WORKERS = 64
+#: how long a tcp:// scheduler may take to answer [s]
+CONNECT_TIMEOUT_S = 10.0
+#: how long the study waits with no worker before it stops [s]
+NO_WORKER_TIMEOUT_S = 30.0
+#: how often the study looks for finished chunks and live workers [s]
+POLL_S = 1.0
+
+
+class SchedulerError(ConnectionError):
+    """The Dask scheduler or its workers are gone (the finished chunks are kept: a rerun resumes)."""
 
 
 def check_scheduler(scheduler: str, workers: int | None) -> None:
@@ -53,7 +73,11 @@ def _client(scheduler: str, workers: int | None):
                                            dashboard_address=None, silence_logs=40,
                                            env={"ORNITHOPTER_OCP_THREADS": "1"})
         return distributed.Client(cluster), cluster
-    return distributed.Client(scheduler, timeout=30), None
+    try:
+        return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT_S), None
+    except (OSError, TimeoutError) as exc:
+        raise SchedulerError(f"--scheduler {scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S:g} s "
+                             f"({type(exc).__name__}); start one (dask scheduler) or use --scheduler local") from None
 
 
 def run_chunks(spec: DesignSpec, todo: dict, on_done: Callable[[int, list], None], *, scheduler: str = "serial",
@@ -74,17 +98,81 @@ def run_chunks(spec: DesignSpec, todo: dict, on_done: Callable[[int, list], None
             on_done(n, res)
         return
     distributed = _distributed()
+    with _quiet_dask_logs():
+        _run_on_dask(distributed, spec, todo, on_done, scheduler, workers)
+
+
+@contextmanager
+def _quiet_dask_logs():
+    """Dask's client logs every failed reconnect with a traceback; the study reports the fault in one line. After
+    a fault the ``distributed`` logger stays quiet: a lost client keeps trying to reconnect for a while after the
+    study has stopped."""
+    logs = [logging.getLogger(n) for n in ("distributed", "distributed.client", "distributed.core",
+                                           "distributed.comm", "distributed.batched")]
+    levels = [log.level for log in logs]
+    for log in logs:
+        log.setLevel(logging.CRITICAL + 1)
+    yield
+    for log, level in zip(logs, levels):  # not reached on a fault (see above)
+        log.setLevel(level)
+
+
+def _run_on_dask(distributed, spec, todo: dict, on_done, scheduler: str, workers) -> None:
     client, cluster = _client(scheduler, workers)
     futures = {}
     try:
         futures = {client.submit(run_chunk, spec, chunk, pure=False, key=f"design-chunk-{spec.key()}-{n}"): n
                    for n, chunk in todo.items()}
-        for fut in distributed.as_completed(list(futures)):
-            on_done(futures[fut], fut.result())
+        _collect(distributed, client, futures, on_done, scheduler)
     except KeyboardInterrupt:
-        client.cancel(list(futures))
+        _quietly(lambda: client.cancel(list(futures)))
         raise
     finally:
-        client.close()
+        _quietly(client.close)
         if cluster is not None:
-            cluster.close()
+            _quietly(cluster.close)
+
+
+def _quietly(fn) -> None:
+    """Close or cancel, ignoring a scheduler that is already gone."""
+    try:
+        fn()
+    except Exception:  # noqa: BLE001  (a dead scheduler's close raises any of several comm errors)
+        pass
+
+
+def _collect(distributed, client, futures: dict, on_done, scheduler: str) -> None:
+    """Hand over every finished chunk; stop with a SchedulerError naming what is lost (see the module docstring)."""
+    pending, failed, idle_since = set(futures), [], None
+    while pending:
+        lost = (f"--scheduler {scheduler}: lost the Dask scheduler with {len(pending)} chunk(s) not done; the finished "
+                "ones are kept, a rerun resumes")
+        try:
+            try:
+                done, rest = distributed.wait(list(pending), timeout=POLL_S, return_when="FIRST_COMPLETED")
+                pending = set(rest)
+            except distributed.TimeoutError:
+                done = set()
+            n_workers = len(client.scheduler_info().get("workers", {}))
+        except (OSError, CancelledError, distributed.comm.core.CommClosedError):
+            raise SchedulerError(lost) from None
+        for fut in done:
+            n = futures[fut]
+            try:
+                on_done(n, fut.result())
+            except (OSError, CancelledError, distributed.comm.core.CommClosedError):
+                raise SchedulerError(lost) from None
+            except distributed.scheduler.KilledWorker:
+                failed.append(n)
+        if pending and n_workers == 0:
+            idle_since = idle_since if idle_since is not None else time.monotonic()
+            if time.monotonic() - idle_since > NO_WORKER_TIMEOUT_S:
+                raise SchedulerError(f"--scheduler {scheduler}: no Dask worker for {NO_WORKER_TIMEOUT_S:g} s with "
+                                     f"{len(pending)} chunk(s) not done; the finished ones are kept, a rerun "
+                                     "resumes once workers are back")
+        else:
+            idle_since = None
+    if failed:
+        raise SchedulerError(f"--scheduler {scheduler}: chunks {sorted(failed)} lost their workers on every retry "
+                             "(a worker died while running them); the other chunks are kept, a rerun recomputes "
+                             "these")
