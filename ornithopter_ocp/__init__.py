@@ -40,37 +40,39 @@ def _quiet_interrupt_while_starting():
 
 
 _restore_sigint = _quiet_interrupt_while_starting()
+try:  # restored whatever happens to the imports below (about a second)
+    from . import _compat  # noqa: E402
+    from .analysis.modes import floquet
+    from .analysis.simulate import SimulationResult, simulate, simulate_cvodes
+    from .analysis.trim import TRIM_MESH, TrimError, TrimProblem, TrimResult, TrimWarning, trim
+    from .control.planner.planner import PlanError, Planner, PlannerSettings, PlanResult, plan_altitude_change
+    from .control.stabilize.closed_loop import ClosedLoopFloquet, closed_loop_floquet
+    from .control.stabilize.law import FeedbackLaw, Flight, Gust, fly
+    from .control.stabilize.lqr import PeriodicLqr, StabilizationError, periodic_lqr
+    from .control.stabilize.stabilization import StabilizationResult, stabilize
+    from .control.stabilize.track import TrackingResult, track_plan, tracking_law
+    from .core.model import ModelDescription, PeriodSpec, Variable
+    from .core.record import Check, SolveRecord
+    from .core.solver import SolverError, VerificationError
+    from .core.system import PeriodicSystem
+    from .core.version import __version__
+    from .design.boundary import refine_boundary
+    from .design.map import DesignMap, DesignSpec, design_map, design_spec
+    from .design.optimize import DesignOptError, DesignOptResult, optimize_design
+    from .design.sensitivity import TrimSensitivity, trim_sensitivity
+    from .periodic.bifurcation import (
+        Bifurcation, BoundaryCurve, ContinuationError, OrbitBranch, continue_boundary, continue_orbit, switch_branch)
+    from .periodic.collocation import Mesh
+    from .periodic.floquet import FloquetError, FloquetResult, Mode
+    from .periodic.orbit import OrbitError, PeriodicOrbit, periodic_orbit
+    from .periodic.riccati import LqrWeights
+    from .vehicle.dynamics import Model, Model6, build_model
+    from .vehicle.file import ConfigError, Vehicle, load_vehicle
+    from .vehicle.tail_schedule import TailSchedule
 
-from . import _compat  # noqa: E402  (after the guard: the imports below take about a second)
-from .analysis.modes import floquet
-from .analysis.simulate import SimulationResult, simulate, simulate_cvodes
-from .analysis.trim import TRIM_MESH, TrimError, TrimProblem, TrimResult, TrimWarning, trim
-from .control.planner.planner import PlanError, Planner, PlannerSettings, PlanResult, plan_altitude_change
-from .control.stabilize.closed_loop import ClosedLoopFloquet, closed_loop_floquet
-from .control.stabilize.law import FeedbackLaw, Flight, Gust, fly
-from .control.stabilize.lqr import PeriodicLqr, StabilizationError, periodic_lqr
-from .control.stabilize.stabilization import StabilizationResult, stabilize
-from .control.stabilize.track import TrackingResult, track_plan, tracking_law
-from .core.model import ModelDescription, PeriodSpec, Variable
-from .core.record import Check, SolveRecord
-from .core.solver import SolverError, VerificationError
-from .core.system import PeriodicSystem
-from .core.version import __version__
-from .design.boundary import refine_boundary
-from .design.map import DesignMap, DesignSpec, design_map, design_spec
-from .design.optimize import DesignOptError, DesignOptResult, optimize_design
-from .design.sensitivity import TrimSensitivity, trim_sensitivity
-from .periodic.bifurcation import (
-    Bifurcation, BoundaryCurve, ContinuationError, OrbitBranch, continue_boundary, continue_orbit, switch_branch)
-from .periodic.collocation import Mesh
-from .periodic.floquet import FloquetError, FloquetResult, Mode
-from .periodic.orbit import OrbitError, PeriodicOrbit, periodic_orbit
-from .periodic.riccati import LqrWeights
-from .vehicle.dynamics import Model, Model6, build_model
-from .vehicle.file import ConfigError, Vehicle, load_vehicle
-from .vehicle.tail_schedule import TailSchedule
-
-_compat.install(__name__)
+    _compat.install(__name__)
+finally:
+    _restore_sigint()
 
 __all__ = [
     "__version__",
@@ -145,5 +147,4 @@ __all__ = [
     "continue_boundary",
 ]
 
-_restore_sigint()
 del _restore_sigint, _quiet_interrupt_while_starting, _os, _signal, _sys, _threading

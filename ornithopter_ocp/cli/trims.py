@@ -156,7 +156,7 @@ def _cmd_levelup(args) -> int:
     if beats < 1:  # before the replay flies it
         raise ValueError(f"--duration {duration:g} s is less than one wingbeat ({trim.period_s:g} s); plans span "
                          "whole wingbeats")
-    for b in [beats] + [round(d / trim.period_s) for d in (args.free_duration or [])]:
+    for b in [round(d / trim.period_s) for d in args.free_duration] if args.free_duration else [beats]:
         if b < fewest:
             raise ValueError(f"--duration / --free-duration of {b} wingbeats ({b * trim.period_s:g} s) leaves fewer "
                              f"free tail-pitch knots than end conditions; expected at least {fewest} wingbeats "

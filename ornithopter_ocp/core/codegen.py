@@ -103,16 +103,15 @@ def _writable(folder: Path, log: Callable[[str], None]) -> Path:
 
 
 _CHILD_LOAD = ("import sys, casadi as ca; f = ca.external(sys.argv[1], sys.argv[2]); "
-               "print(f.n_in(), f.n_out())")
+               "f.call([ca.DM.ones(f.sparsity_in(i)) for i in range(f.n_in())])")  # loaded and called
 
 
 def _loads_in_a_child(name: str, lib: Path) -> bool:
     """Load the library in a child process: a damaged one (a Bus error, a bad ELF) crashes the child, not us."""
     try:
-        proc = subprocess.run([sys.executable, "-c", _CHILD_LOAD, name, str(lib)], capture_output=True, text=True,
-                              timeout=120)
-    except (OSError, subprocess.TimeoutExpired):
-        return False
+        proc = subprocess.run([sys.executable, "-c", _CHILD_LOAD, name, str(lib)], capture_output=True, timeout=300)
+    except (OSError, subprocess.TimeoutExpired):  # no child could run: trust the checksum, as before this check
+        return True
     return proc.returncode == 0
 
 
@@ -177,19 +176,22 @@ def _generate(fn: ca.Function, folder: Path, stem: str, derivatives: bool) -> Pa
 def _compile(compiler: str, flags, src: Path, lib: Path) -> tuple[bool, str]:
     fd, tmp = tempfile.mkstemp(prefix=f".{lib.name}.", suffix=".tmp", dir=lib.parent)
     os.close(fd)
+    fd, side_tmp = tempfile.mkstemp(prefix=f".{lib.name}.sha256.", suffix=".tmp", dir=lib.parent)
+    os.close(fd)
     try:
         proc = subprocess.run([compiler, *flags, str(src), "-o", tmp, "-lm"], capture_output=True, text=True)
         if proc.returncode != 0:
             return False, proc.stderr.strip()[:300]
         os.chmod(tmp, 0o644)
-        digest = _sha256(Path(tmp))
+        Path(side_tmp).write_text(f"{_sha256(Path(tmp))}  {lib.name}\n")
+        os.chmod(side_tmp, 0o644)
+        # the sidecar first, then the library: a reader never sees a library without its checksum (a sidecar
+        # without a library is ignored)
+        os.replace(side_tmp, lib.with_suffix(".sha256"))
         os.replace(tmp, lib)
     finally:  # an interrupted or failed build leaves no temp file behind
         Path(tmp).unlink(missing_ok=True)
-    side_tmp = lib.with_suffix(".sha256.tmp")
-    side_tmp.write_text(f"{digest}  {lib.name}\n")
-    os.chmod(side_tmp, 0o644)
-    os.replace(side_tmp, lib.with_suffix(".sha256"))
+        Path(side_tmp).unlink(missing_ok=True)
     return True, ""
 
 
@@ -221,9 +223,12 @@ class BackgroundBuilds:
                     f.unlink(missing_ok=True)
         self.running.clear()
         if n:
-            print(f"ornithopter-ocp: {n} optimised (-O1) background build(s) cancelled at exit; the -O0 libraries "
-                  "stay in use (about 2x slower). `ornithopter-ocp compile` builds the optimised ones once "
-                  "(several minutes).", file=sys.stderr)
+            try:
+                print(f"ornithopter-ocp: {n} optimised (-O1) background build(s) cancelled at exit; the -O0 libraries "
+                      "stay in use (about 2x slower). `ornithopter-ocp compile` builds the optimised ones once "
+                      "(several minutes).", file=sys.stderr)
+            except (AttributeError, OSError, ValueError):  # no stderr left at exit
+                pass
         return n
 
 
@@ -248,11 +253,13 @@ def _background(compiler: str, flags, src: Path, lib: Path) -> None:
     when this process exits if it has not finished (:class:`BackgroundBuilds`)."""
     tmp = lib.with_name(f".{lib.name}.{os.getpid()}.bg.tmp")  # one per process: concurrent runs do not collide
     q = shlex.quote
+    side_tmp = Path(f"{tmp}.sha256")
+    # the sidecar written whole and renamed first, then the library (as in the foreground build)
     script = (f"{q(compiler)} {' '.join(q(f) for f in flags)} {q(str(src))} -o {q(str(tmp))} -lm && "
-              f"chmod 644 {q(str(tmp))} && sha256sum {q(str(tmp))} | cut -d' ' -f1 > {q(str(tmp))}.sum && "
-              f"mv {q(str(tmp))} {q(str(lib))} && "
-              f"(echo \"$(cat {q(str(tmp))}.sum)  {q(lib.name)}\" > {q(str(lib.with_suffix('.sha256')))}) ; "
-              f"rm -f {q(str(tmp))} {q(str(tmp))}.sum {q(str(src))}")
+              f"chmod 644 {q(str(tmp))} && "
+              f"echo \"$(sha256sum {q(str(tmp))} | cut -d' ' -f1)  {q(lib.name)}\" > {q(str(side_tmp))} && "
+              f"mv {q(str(side_tmp))} {q(str(lib.with_suffix('.sha256')))} && mv {q(str(tmp))} {q(str(lib))} ; "
+              f"rm -f {q(str(tmp))} {q(str(side_tmp))} {q(str(src))}")
     # at the lowest priority, so that it takes only CPU time the foreground work leaves; in a process group of
     # its own (a Ctrl-C to the foreground job does not stop it) but in this session: a new session would be a
     # new scheduler autogroup, where nice does not count against this one (measured: three such builds took
@@ -263,7 +270,7 @@ def _background(compiler: str, flags, src: Path, lib: Path) -> None:
                                 process_group=0)
     except OSError:
         return
-    BACKGROUND.add(proc, (tmp, Path(f"{tmp}.sum"), src))
+    BACKGROUND.add(proc, (tmp, side_tmp, src))
 
 
 def function_key(fn: ca.Function) -> str:
@@ -343,7 +350,7 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
         lib = folder / f"{stem}{level}.so"
         ok, err = _compile(compiler, (*base_flags, level), src, lib)
         if ok and level != best_level and background:
-            keep = folder / f"{stem}.bg.c"
+            keep = folder / f"{stem}.{os.getpid()}.bg.c"  # one per process: concurrent runs do not collide
             shutil.copy(src, keep)
             _background(compiler, (*base_flags, best_level), keep, folder / f"{stem}{best_level}.so")
     dt = time.perf_counter() - t0

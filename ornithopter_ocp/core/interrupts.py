@@ -75,42 +75,57 @@ def interruptible():
     state.check()
 
 
+#: the process's stderr file descriptor, where native code writes
+_NATIVE_STDERR = 2
+
+
+def _flush_streams() -> None:
+    for stream in (sys.stderr, sys.__stderr__):
+        try:
+            stream.flush()
+        except (AttributeError, OSError, ValueError):
+            pass
+
+
 @contextmanager
 def native_output_held(state: InterruptState | None = None):
-    """Hold what native code (CVODES, CasADi's C++) writes to the process's stderr during the block: replayed when
-    the block ends normally or with an error, dropped when it ends by a Ctrl-C (an interrupted CVODES run prints
-    its failure and every input of the failing Function, some sixty lines, before the interrupt can end the run).
+    """Hold what native code (CVODES, CasADi's C++) writes to the process's stderr (file descriptor 2) during the
+    block: replayed when the block ends normally or with an error, dropped when it ends by a Ctrl-C (an
+    interrupted CVODES run prints its failure and every input of the failing Function, some sixty lines, before
+    the interrupt can end the run). Only in the main thread (the descriptor is the whole process's); without a
+    temp file to hold it in, the block runs unheld.
 
     Parameters
     ----------
     state : InterruptState, optional
         The guard's state: when it noted a SIGINT, the held output is dropped even if the block returned.
     """
-    try:
-        fd = sys.stderr.fileno()
-    except (AttributeError, OSError, ValueError):  # no real stderr (a captured one): nothing to hold
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    sys.stderr.flush()
-    saved = os.dup(fd)
-    hold = tempfile.TemporaryFile()
-    os.dup2(hold.fileno(), fd)
+    try:
+        hold = tempfile.TemporaryFile()
+        saved = os.dup(_NATIVE_STDERR)
+    except OSError:  # no temp space or no descriptor 2: run unheld
+        yield
+        return
     interrupted = False
     try:
+        _flush_streams()
+        os.dup2(hold.fileno(), _NATIVE_STDERR)
         yield
     except KeyboardInterrupt:
         interrupted = True
         raise
     finally:
-        try:
-            sys.stderr.flush()
-        except (OSError, ValueError):
-            pass
-        os.dup2(saved, fd)
+        _flush_streams()
+        os.dup2(saved, _NATIVE_STDERR)  # first: whatever else fails below, stderr is back
         os.close(saved)
-        if not interrupted and not (state is not None and state.hit):
-            hold.seek(0)
-            data = hold.read()
-            if data:
-                os.write(fd, data)
-        hold.close()
+        try:
+            if not interrupted and not (state is not None and state.hit):
+                hold.seek(0)
+                data = hold.read()
+                if data:
+                    os.write(_NATIVE_STDERR, data)
+        finally:
+            hold.close()

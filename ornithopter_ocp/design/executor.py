@@ -71,7 +71,9 @@ def _client(scheduler: str, workers: int | None):
         # one thread per worker, also inside CasADi's mapped calls: the parallelism is across the workers
         cluster = distributed.LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
                                            dashboard_address=None, silence_logs=40,
-                                           env={"ORNITHOPTER_OCP_THREADS": "1"})
+                                           env={"ORNITHOPTER_OCP_THREADS": "1",
+                                                # a killed worker runs no exit handler: no background build
+                                                "ORNITHOPTER_OCP_BACKGROUND_COMPILE": "0"})
         return distributed.Client(cluster), cluster
     try:
         return distributed.Client(scheduler, timeout=CONNECT_TIMEOUT_S), None
@@ -112,8 +114,15 @@ def _quiet_dask_logs():
     levels = [log.level for log in logs]
     for log in logs:
         log.setLevel(logging.CRITICAL + 1)
-    yield
-    for log, level in zip(logs, levels):  # not reached on a fault (see above)
+    try:
+        yield
+    except SchedulerError:  # the lost client may still log its reconnects: they stay quiet
+        raise
+    except BaseException:
+        for log, level in zip(logs, levels):
+            log.setLevel(level)
+        raise
+    for log, level in zip(logs, levels):
         log.setLevel(level)
 
 
@@ -156,14 +165,22 @@ def _collect(distributed, client, futures: dict, on_done, scheduler: str) -> Non
             n_workers = len(client.scheduler_info().get("workers", {}))
         except (OSError, CancelledError, distributed.comm.core.CommClosedError):
             raise SchedulerError(lost) from None
+        waiting = [f for f in done if f.status not in ("finished", "error")]
+        if waiting:  # "lost": a dead worker held it; Dask recomputes it (wait counts it as done: do not spin)
+            pending.update(waiting)
+            time.sleep(POLL_S)
         for fut in done:
+            if fut in waiting:
+                continue
             n = futures[fut]
             try:
-                on_done(n, fut.result())
-            except (OSError, CancelledError, distributed.comm.core.CommClosedError):
+                res = fut.result(timeout=CONNECT_TIMEOUT_S)
+            except (CancelledError, distributed.comm.core.CommClosedError):
                 raise SchedulerError(lost) from None
             except distributed.scheduler.KilledWorker:
                 failed.append(n)
+                continue
+            on_done(n, res)  # a failure to store it (a full disk) is that error, not a lost scheduler
         if pending and n_workers == 0:
             idle_since = idle_since if idle_since is not None else time.monotonic()
             if time.monotonic() - idle_since > NO_WORKER_TIMEOUT_S:

@@ -50,6 +50,8 @@ def _worker(args: dict, tasks, results) -> None:
     """Worker loop: run the named stages until ``None`` arrives."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it terminates us on Ctrl-C
     os.environ["ORNITHOPTER_OCP_THREADS"] = "1"
+    # a terminated worker runs no exit handler: it must start no background build that would outlive it
+    os.environ["ORNITHOPTER_OCP_BACKGROUND_COMPILE"] = "0"
 
     tqdm.set_lock(threading.RLock())  # not tqdm's default process-shared lock, which a terminated worker leaks
 

@@ -368,6 +368,11 @@ def plan_altitude_change(model, trim, *, target_altitude: float, duration: float
             warnings.warn(f"duration {dur:g} s -> {b} wingbeats ({b * T:g} s): plans span whole wingbeats",
                           UserWarning, stacklevel=2)
         beats_list.append(b)
+    fewest = min_beats(model)
+    short = [b * T for b in beats_list if b < fewest]
+    if short:  # before any solve: a scan must not end half-way on one candidate
+        raise ValueError(f"duration(s) {', '.join(f'{d:g} s' for d in short)} leave fewer free tail-pitch knots than "
+                         f"end conditions; expected at least {fewest} wingbeats ({fewest * T:g} s)")
     best, cands, last_err = None, [], None
     for b in sorted(set(beats_list)):
         try:
