@@ -35,6 +35,17 @@ def test_start_guesses_and_tolerances_are_checked_before_solving(model, kwargs, 
         trim(model, **kwargs)
 
 
+def test_numpy_numbers_are_numbers(model):
+    import numpy as np
+
+    from ornithopter_ocp.analysis.trim import _check_start_guesses
+
+    _check_start_guesses(np.float64(8.0), np.float32(0.2), np.float64(1e-8))
+    _check_start_guesses(np.int64(8), None, 1e-8)
+    with pytest.raises(ValueError, match="guess_speed"):
+        _check_start_guesses(True, None, 1e-8)
+
+
 def test_a_plan_with_fewer_knots_than_end_conditions_is_refused(model, paper_trim):
     n = min_beats(model)
     assert n == len(model.description.periodic_states) + 2
@@ -44,6 +55,7 @@ def test_a_plan_with_fewer_knots_than_end_conditions_is_refused(model, paper_tri
 
 @pytest.mark.parametrize("argv, needle", [
     (["simulate", "--tail-step", "50:5", "--duration", "1"], "after the end of the flight"),
+    (["simulate", "--tail-step", "nan:5", "--duration", "1"], "step time >= 0"),
     (["trim-curve", "--speeds", "-5", "12", "3"], "--speeds -5 12 3"),
     (["levelup", "--free-duration", "-5", "20"], "--free-duration"),
     (["levelup", "--duration", "0.3"], "at least 7 wingbeats"),

@@ -329,13 +329,16 @@ MAX_GUESS_SPEED = 1000.0
 
 def _check_start_guesses(guess_speed, guess_alpha, tol) -> None:
     """Refuse start guesses and tolerances that would divide by zero, overflow or never be met, before solving."""
-    if guess_speed is not None and not (isinstance(guess_speed, (int, float, np.floating)) and
-                                        math.isfinite(guess_speed) and 0 < guess_speed <= MAX_GUESS_SPEED):
+    def real(v) -> bool:  # a number (numpy's too), not a bool
+        return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+    if guess_speed is not None and not (real(guess_speed) and math.isfinite(guess_speed)
+                                        and 0 < guess_speed <= MAX_GUESS_SPEED):
         raise ValueError(f"guess_speed = {guess_speed!r}; expected a start airspeed in (0, {MAX_GUESS_SPEED:g}] m/s")
-    if guess_alpha is not None and not (isinstance(guess_alpha, (int, float, np.floating)) and
-                                        math.isfinite(guess_alpha) and abs(guess_alpha) < math.pi / 2):
+    if guess_alpha is not None and not (real(guess_alpha) and math.isfinite(guess_alpha)
+                                        and abs(guess_alpha) < math.pi / 2):
         raise ValueError(f"guess_alpha = {guess_alpha!r}; expected a start angle of attack in (-pi/2, pi/2) rad")
-    if not (isinstance(tol, (int, float, np.floating)) and math.isfinite(tol) and 0 < tol < 1):
+    if not (real(tol) and math.isfinite(tol) and 0 < tol < 1):
         raise ValueError(f"tol = {tol!r}; expected a periodicity tolerance in (0, 1) [SI]")
 
 

@@ -88,6 +88,8 @@ def _parse_steps(items: list[str], duration: float | None = None) -> tuple[tuple
             raise ValueError(f"--tail-step {item!r}; expected TIME:DEG, for example 7.5:12") from None
         check_number("duration", steps[-1][0] if steps[-1][0] > 0 else 0.01)
         check_number("tail_pitch_deg", float(v_str))
+        if not (math.isfinite(steps[-1][0]) and steps[-1][0] >= 0):
+            raise ValueError(f"--tail-step {item!r}: expected a step time >= 0 s")
         if duration is not None and steps[-1][0] >= duration:
             raise ValueError(f"--tail-step {item!r}: the step at {steps[-1][0]:g} s is at or after the end of the "
                              f"flight (--duration {duration:g} s); expected a time before it")
