@@ -24,6 +24,7 @@ def _files(folder):
     return {k: v["files"] for k, v in stages.items()}
 
 
+@pytest.mark.slow  # about 30 s: three quick reproduce runs
 def test_two_workers_write_the_files_of_a_serial_run(tmp_path):
     serial, parallel = tmp_path / "serial", tmp_path / "parallel"
     out = io.StringIO()

@@ -59,6 +59,7 @@ def test_a_descent_mirrors_the_climb(planner, climb, h0, paper_trim):
         np.mean(climb.tail_pitch - paper_trim.tail_pitch))
 
 
+@pytest.mark.slow  # about 6 s: two plans
 def test_a_warm_start_from_a_nearby_target_needs_fewer_iterations(planner, climb, h0):
     cold = planner.solve(h0 + CLIMB + 0.02, warm=False, verify=False)
     planner.solve(h0 + CLIMB, verify=False)  # sets the warm start
@@ -129,6 +130,7 @@ def test_an_unreachable_target_fails_with_advice(model, paper_trim, h0):
     assert e.iterations > 0 and e.residuals
 
 
+@pytest.mark.slow  # about 10 s: several failing plans
 def test_free_durations_that_all_fail_are_each_reported_and_rounding_warns(model, paper_trim, h0):
     T = paper_trim.period_s
     with pytest.warns(UserWarning, match=r"duration 1.03 s -> 8 wingbeats \(1 s\)"):
