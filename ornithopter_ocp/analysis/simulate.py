@@ -237,6 +237,7 @@ def simulate_cvodes(model: Model, x0, duration: float, tail: TailSchedule | floa
     tic = time.perf_counter()
     xs = [x0[None, :]] if abs(t_out[0] - t0) < 1e-12 else []
     xa = x0
+    model.compiled_flow()  # built (and its "compiling" line shown) before native output is held
     with interruptible() as guard, native_output_held(guard):  # a Ctrl-C: re-raised, CVODES's dump dropped
         for a, b in zip(edges[:-1], edges[1:]):
             inside = t_out[(t_out > a + 1e-12) & (t_out <= b + 1e-12)]

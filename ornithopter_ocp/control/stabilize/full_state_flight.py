@@ -105,8 +105,7 @@ class FullStateFlight:
 
 
 def _flow_function(model):
-    comp = model.compiled_flow()
-    return comp.function if comp.compiled else model.flow
+    return model.compiled_flow().function  # the original flow when it is not compiled
 
 
 def fly_full_state(model, trim, law, duration: float, *, wind=None, x0=None, steps_per_period: int = 64,
