@@ -62,7 +62,7 @@ def plot_heading_change(plan, axes=None):
     ax2.set_ylabel("heading change [deg]")
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="center right")
+    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper left")  # where the bank and the heading are still small
     ax.grid(alpha=0.3)
     ax = axes[2]
     alt = np.asarray(f["altitude_m"], float)
