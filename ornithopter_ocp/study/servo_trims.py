@@ -4,8 +4,7 @@
 
 from __future__ import annotations
 
-from ..analysis.trim import TrimProblem
-from ..vehicle.actuated import augment_trim_guess, with_servos
+from ..analysis.servo_trim import servo_trim
 from .context import StudyContext
 
 __all__ = ["with_servo_trim"]
@@ -23,9 +22,4 @@ def with_servo_trim(ctx: StudyContext, model, trim):
     trim : TrimResult
         A verified trim of ``model``.
     """
-    plant = with_servos(model)
-    prob = TrimProblem(plant, free=trim.free, targets=tuple(trim.targets), mesh=trim.mesh,
-                       objective=getattr(trim, "objective", None))
-    return plant, prob.solve(tuple(trim.targets.values()), p=trim.p, tail_pitch=trim.tail_pitch,
-                             altitude=float(model.altitude_of(trim.x0)), guess=augment_trim_guess(trim, plant),
-                             cold_starts=False)
+    return servo_trim(model, trim)

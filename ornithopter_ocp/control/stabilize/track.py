@@ -16,12 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...analysis.simulate import simulate_cvodes
 from ...core.record import Check, SolveRecord
 from ...core.result import Result
 from ...vehicle.actuated import wind_twin
 from .law import FeedbackLaw, Flight, Gust, fly
-from .linear import augment_lqr
+from .tracking_riccati import tracking_riccati
 
 __all__ = ["TRACKING_STATES", "TrackingCase", "TrackingResult", "tracking_law", "track_plan", "scaled_mass",
            "default_cases", "TRACKING_INTEGRAL"]
@@ -125,54 +124,13 @@ def tracking_law(model, trim, schedule, terminal, *, weights, steps_per_period: 
     ...                       weights=weights, states=TRACKING_STATES)
     >>> flight = oo.fly(model, law, trim.x0, 5.0, p=trim.p)
     """
-    d = model.description
-    T = trim.period_s
-    H = float(schedule.times[-1]) if schedule.kind == "linear" else None
-    if H is None or abs(H / T - round(H / T)) > 1e-9 or round(H / T) < 1:
-        raise ValueError("schedule: expected a linear tail schedule over whole wingbeats from t = 0 "
-                         f"(got kind {schedule.kind!r}, end {H!r} s, wingbeat {T:g} s)")
-    if tuple(terminal.states) != tuple(states) or terminal.integral != integral:
-        raise ValueError(f"terminal LQR states {list(terminal.states)} (integral {terminal.integral!r}); expected "
-                         f"{list(states)} (integral {integral!r})")
-    rows = d.indices("states", states)
-    h = T / steps_per_period
-    n = int(round(H / h))
-    th = 0.5 * h * np.arange(2 * n + 1)
-    ref = simulate_cvodes(model, trim.x0, H, schedule, trim.p, t_out=th, rtol=1e-10, atol=1e-10)
-    X, dl = ref.x, schedule.value(th)
-    ic = d.index("controls", "tail_pitch")
-    u = np.zeros((len(d.controls), th.size))
-    u[ic] = dl
-    _, A, B = model.compiled_jacobian().function.map(th.size)(th, X.T, u, trim.p)
-    A = np.asarray(A, float).reshape(model.nx, th.size, model.nx).transpose(1, 0, 2)[:, rows][:, :, rows]
-    B = np.asarray(B, float).reshape(model.nx, th.size, len(d.controls)).transpose(1, 0, 2)[:, rows][:, :, [ic]]
-    names = tuple(states)
-    if integral is not None:
-        A, B = augment_lqr(A, B, tuple(states).index(integral))
-        names = (f"int_{integral}",) + names
-    Q, R = weights.Q(names), weights.R()
-    Ri = np.linalg.inv(R)
-
-    def rde(P, k):  # -dP/dt at half-step index k
-        Ak, Bk = A[k], B[k]
-        return Ak.T @ P + P @ Ak - P @ Bk @ Ri @ Bk.T @ P + Q
-
-    P = np.empty((th.size,) + Q.shape)
-    P[-1] = terminal.P[0]
-    for k in range(n - 1, -1, -1):  # backwards from t_{k+1} to t_k (stage indices 2k + 2, 2k + 1, 2k)
-        Pe = P[2 * k + 2]
-        k1 = rde(Pe, 2 * k + 2)
-        k2 = rde(Pe + h / 2 * k1, 2 * k + 1)
-        k3 = rde(Pe + h / 2 * k2, 2 * k + 1)
-        k4 = rde(Pe + h * k3, 2 * k)
-        Pk = Pe + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        P[2 * k] = 0.5 * (Pk + Pk.T)
-        P[2 * k + 1] = 0.5 * (P[2 * k] + Pe)
-    K = -(Ri @ np.swapaxes(B, -1, -2) @ P)[:, 0, :]
+    ric = tracking_riccati(model, trim, schedule, terminal, weights=weights, steps_per_period=steps_per_period,
+                           states=tuple(states), integral=integral)
+    K, th = ric.K, ric.t
     ni = 0 if integral is None else 1
-    return FeedbackLaw(states=tuple(states), state_index=tuple(rows), t_gain=th, K=K[:, ni:], t_ref=th,
-                       x_ref=X[:, rows].T, delta_ref=dl, period=None, tail_lower=terminal.tail_lower,
-                       tail_upper=terminal.tail_upper, integral_of=integral, K_integral=K[:, 0] if ni else None,
+    return FeedbackLaw(states=tuple(states), state_index=ric.rows, t_gain=th, K=K[:, ni:], t_ref=th,
+                       x_ref=ric.X[:, list(ric.rows)].T, delta_ref=ric.tail_pitch, period=None,
+                       tail_lower=terminal.tail_lower, tail_upper=terminal.tail_upper, integral_of=integral, K_integral=K[:, 0] if ni else None,
                        name="time-varying LQR")
 
 
