@@ -8,8 +8,10 @@ The fast default path: the monodromy by condensation of the collocation equation
 orbit's nodes (no integration), all nx multipliers, each mode's branch from the harmonic content of
 its eigenfunction (:mod:`~ornithopter_ocp.periodic.harmonics`), and a cheap consistency check (Liouville's
 formula ``det Phi = exp(int tr A dt)``; for an autonomous orbit also the trivial multiplier 1).
-``verify=True`` adds the independent CVODES-sensitivity monodromy (``method_agreement``) and the
-multipliers on the orbit re-solved on a mesh with twice the intervals (``mesh_change``).
+``verify=True`` adds the independent integrated monodromy (``method_agreement``: CVODES on the orbit and its
+variational equations, :mod:`~ornithopter_ocp.periodic.variational`, built once per system) and the multipliers
+on the orbit re-solved on a mesh with twice the intervals (``mesh_change``, the refined problem kept in the
+system's engine).
 
 Cyclic states (nothing depends on them) make the monodromy block triangular: their multipliers are
 exactly 1 and the modes are those of the block of the periodic states.
@@ -29,11 +31,13 @@ from ..core.record import Check, SolveRecord
 from ..core.solver import SolverError
 from .floquet_result import FloquetResult, Mode
 from .harmonics import AMBIGUOUS_SHARE, resolve_branch
-from .monodromy import interval_condensation, monodromy_sensitivity, product_qr, propagate_nodes
+from .monodromy import interval_condensation, product_qr, propagate_nodes
 from .orbit import PeriodicOrbit, refine_orbit
+from .refine import ProblemCache
+from .variational import VariationalMonodromy, variational_monodromy
 
-__all__ = ["Mode", "FloquetResult", "FloquetError", "floquet", "generic_floquet", "jacobian_at_nodes", "analyse_orbit",
-           "sensitivity_check", "mesh_change_check", "with_modes", "jacobian_function", "match_nearest", "averaged_eigenvalues", "FLOQUET_TOL"]
+__all__ = ["Mode", "FloquetResult", "FloquetError", "floquet", "generic_floquet", "jacobian_at_nodes",
+           "kept_jacobian_function", "analyse_orbit", "sensitivity_check", "mesh_change_check", "with_modes", "jacobian_function", "match_nearest", "averaged_eigenvalues", "FLOQUET_TOL"]
 
 #: tolerance of the Floquet checks (Liouville, trivial multiplier, method agreement, mesh change)
 FLOQUET_TOL = 1e-6
@@ -67,6 +71,20 @@ def jacobian_function(system) -> ca.Function:
     t, x, p = sym("t"), sym("x", system.nx), sym("p", len(system.description.params))
     xdot, _ = system.evaluate(t, x, p)
     return ca.Function("flow_jac_x", [t, x, p], [ca.jacobian(xdot, x)], ["t", "x", "p"], ["A"])
+
+
+def kept_jacobian_function(system) -> ca.Function:
+    """:func:`jacobian_function` of a system, built once and kept in its engine (``ProblemCache.of(system)``).
+
+    Parameters
+    ----------
+    system : PeriodicSystem
+        The system.
+    """
+    extras = ProblemCache.of(system).extras
+    if "jacobian_function" not in extras:
+        extras["jacobian_function"] = jacobian_function(system)
+    return extras["jacobian_function"]
 
 
 def jacobian_at_nodes(system, t: np.ndarray, X: np.ndarray, p, idx: np.ndarray,
@@ -230,16 +248,14 @@ def match_nearest(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
-def _xdot_function(system) -> ca.Function:
-    sym = ca.SX.sym if system.expandable else ca.MX.sym
-    t, x, p = sym("t"), sym("x", system.nx), sym("p", len(system.description.params))
-    xdot, _ = system.evaluate(t, x, p)
-    return ca.Function("flow_xdot", [t, x, p], [xdot], ["t", "x", "p"], ["xdot"])
-
-
 def sensitivity_check(system, x0, p, period: float, phi: np.ndarray, mults: np.ndarray, trivial: int,
-                      periodic_states) -> tuple[Check, float, np.ndarray]:
-    """The CVODES-sensitivity monodromy against the condensation: (check, multiplier agreement, Phi_CVODES).
+                      periodic_states, integrator: VariationalMonodromy | None = None
+                      ) -> tuple[Check, float, np.ndarray]:
+    """The integrated monodromy against the condensation: (check, multiplier agreement, Phi_CVODES).
+
+    The monodromy is integrated by CVODES from the variational equations
+    (:class:`~ornithopter_ocp.periodic.variational.VariationalMonodromy`, rtol = atol = 1e-12): an independent
+    method (no collocation equation, the state integrated from ``x0``), built once per system.
 
     Parameters
     ----------
@@ -259,13 +275,16 @@ def sensitivity_check(system, x0, p, period: float, phi: np.ndarray, mults: np.n
         Number of trivial multipliers.
     periodic_states : sequence of str
         The periodic states.
+    integrator : VariationalMonodromy, optional
+        The integrated monodromy (default: the system's own, kept in its engine).
     """
-    phi_s, _ = monodromy_sensitivity(_xdot_function(system.differentiable), x0, p, 0.0, period)
+    integ = integrator if integrator is not None else variational_monodromy(ProblemCache.of(system))
+    phi_s, _ = integ(x0, p, period)
     per = system.description.indices("states", periodic_states)
     nontrivial = mults[trivial:]
     mu_s = match_nearest(nontrivial, np.linalg.eigvals(phi_s[np.ix_(per, per)]))
     check = Check(name="method_agreement", value=float(np.abs(phi - phi_s).max()), tolerance=FLOQUET_TOL,
-                  description="max |Phi_collocation - Phi_CVODES| (CVODES forward sensitivities, tol 1e-12)")
+                  description=f"max |Phi_collocation - Phi_CVODES| ({integ.describe()})")
     return check, float(np.abs(nontrivial - mu_s).max()) if mu_s.size else 0.0, phi_s
 
 
@@ -298,7 +317,7 @@ def floquet(orbit, *, verify: bool = False) -> FloquetResult:
     orbit : PeriodicOrbit
         A verified orbit with its system attached.
     verify : bool
-        Also the CVODES monodromy and the refined-mesh multipliers.
+        Also the integrated (CVODES) monodromy and the refined-mesh multipliers.
     """
     if not isinstance(orbit, PeriodicOrbit):
         raise TypeError(f"floquet got a {type(orbit).__name__}; expected a PeriodicOrbit (oo.periodic_orbit) or a "
@@ -310,9 +329,10 @@ def floquet(orbit, *, verify: bool = False) -> FloquetResult:
         raise ValueError("the orbit has no system attached (loaded from JSON?); pass the orbit returned by "
                          "periodic_orbit or attach its system")
     t0 = time.perf_counter()
+    jac = kept_jacobian_function(orbit.system)
     phi, mults, trivial, modes, checks, _ = analyse_orbit(
         orbit.system, t=orbit.t, X=orbit.X, p=orbit.p, period=orbit.period_s, mesh=orbit.mesh,
-        periodic_states=orbit.periodic_states, autonomous=orbit.autonomous)
+        periodic_states=orbit.periodic_states, autonomous=orbit.autonomous, jac=jac)
     timings = {"collocation": time.perf_counter() - t0}
     diagnostics: dict = {}
     phi_s = None
@@ -326,7 +346,7 @@ def floquet(orbit, *, verify: bool = False) -> FloquetResult:
         fine = refine_orbit(orbit)
         _, mults_f, *_ = analyse_orbit(fine.system, t=fine.t, X=fine.X, p=fine.p, period=fine.period_s,
                                        mesh=fine.mesh, periodic_states=fine.periodic_states,
-                                       autonomous=fine.autonomous)
+                                       autonomous=fine.autonomous, jac=kept_jacobian_function(fine.system))
         checks.append(mesh_change_check(mults, mults_f, trivial, orbit.mesh))
         timings["refinement"] = time.perf_counter() - t0
     record = SolveRecord(converged=True, status="condensation", method="collocation condensation",

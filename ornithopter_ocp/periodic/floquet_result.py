@@ -162,7 +162,8 @@ class FloquetResult(Result):
         The checks: ``liouville``; ``trivial_multiplier`` (autonomous); with ``verify``:
         ``method_agreement`` and ``mesh_change``.
     monodromy_sensitivity : ndarray or None
-        By CVODES sensitivities (``verify``).
+        Integrated by CVODES on the orbit and its variational equations (``verify``; the name is the
+        earlier method's, CVODES sensitivities).
     extras : dict
         Analysis-specific additions (continuation, cycle-averaged model, comparison).
     timings : dict

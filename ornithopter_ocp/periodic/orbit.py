@@ -367,6 +367,6 @@ def refine_orbit(orbit: PeriodicOrbit, factor: int = 2) -> PeriodicOrbit:
     desc = system.description
     start = orbit.x0[desc.indices("states", desc.cyclic)]
     guess = NodeGuess(s=orbit.t / orbit.period_s, X=orbit.X, p=orbit.p, period=orbit.period_s, mesh=orbit.mesh)
-    res = solve_verified(ProblemCache(system), guess, mesh=orbit.mesh.refined(factor), p=orbit.p, start=start,
+    res = solve_verified(ProblemCache.of(system), guess, mesh=orbit.mesh.refined(factor), p=orbit.p, start=start,
                          max_refinements=0)
     return orbit_from(res, system, orbit.autonomous)

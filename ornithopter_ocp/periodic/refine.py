@@ -8,6 +8,7 @@ starts and continuation steps reuse them. Nothing here knows about ornithopters.
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,15 +25,33 @@ __all__ = ["ProblemCache", "RefinedSolution", "solve_verified", "PERIODICITY_TOL
 PERIODICITY_TOL = 1e-8
 
 
+#: the engine of each system alive (by the system's id; an engine nobody keeps is dropped)
+_ENGINES: "weakref.WeakValueDictionary[int, ProblemCache]" = weakref.WeakValueDictionary()
+
+
 class ProblemCache:
     """Built problems and integrators of one :class:`PeriodicSystem`, keyed by their definition."""
 
     def __init__(self, system: PeriodicSystem):
         self.system = system
+        _ENGINES[id(system)] = self
         self._problems: dict = {}
         self._integrators: dict = {}
         self.extras: dict = {}  #: other Functions built for the system (transient integrators, monodromies)
         self._billed: set = set()  # problems whose build time a solve has reported
+
+    @classmethod
+    def of(cls, system: PeriodicSystem) -> "ProblemCache":
+        """The engine already kept for ``system`` (by :func:`~ornithopter_ocp.periodic.ode_system.engine_of` or a
+        model), else a new one: what a later computation on an orbit of the system reuses.
+
+        Parameters
+        ----------
+        system : PeriodicSystem
+            The system (the same object, not an equal one).
+        """
+        engine = _ENGINES.get(id(system))
+        return engine if engine is not None and engine.system is system else cls(system)
 
     def build_time(self, problem: PeriodicBVP) -> float:
         """The problem's build time [s] the first time a solve asks, 0 after (it was built once, then reused)."""
