@@ -12,33 +12,28 @@
   the modal component (projection on the left eigenvector) must grow per period as |mu|.
 * The cycle-averaged linear model of the periodic states is reported beside.
 
-The variational equations are collocated on the trim's mesh with every interval split in
-:data:`VARIATIONAL_REFINEMENT` (same degree and scheme), along the trim's own collocation polynomial, with
-``df/dx`` from the vehicle's compiled Jacobian (:meth:`~ornithopter_ocp.vehicle.dynamics.Model.compiled_jacobian`,
-shared with the planner and the stabilisation). Measured against CVODES sensitivities at rtol 1e-13 on
-six trims of two vehicles: on the trim's own 48 x 6 mesh the multipliers are off by 2e-10 to 1.2e-8;
-with the intervals halved by 1.6e-11 to 4.0e-10, for twice the Jacobian evaluations (a few ms).
+``df/dx`` along the orbit, the integrated monodromy of the ``method_agreement`` check and the branch
+continuation are in :mod:`~ornithopter_ocp.analysis.mode_checks` (each built once per model).
 """
 
 from __future__ import annotations
 
-import cmath
 import math
 import time
 from dataclasses import replace
 
 import numpy as np
 
-from ..core.buffered import BufferedMap
-from ..core.parallel import map_threads
 from ..core.record import Check, SolveRecord
-from ..periodic.collocation import interpolate_nodes
 from ..periodic.floquet import (  # noqa: F401  (generic_floquet, jacobian_at_nodes, with_modes: the old module's)
     FLOQUET_TOL, FloquetError, FloquetResult, Mode, analyse_orbit, averaged_eigenvalues, generic_floquet,
     jacobian_at_nodes, match_nearest, mesh_change_check, sensitivity_check, with_modes)
 from ..periodic.floquet import floquet as orbit_floquet
-from .notes import floquet_notes
 from .lateral import label_modes_6, lateral_checks, other_controls
+from .mode_checks import (  # noqa: F401  (VARIATIONAL_REFINEMENT, exponent_continuation: public here too)
+    CONTINUATION_STEPS, VARIATIONAL_REFINEMENT, compiled_monodromy, cross_check_branches, exponent_continuation,
+    variational_jacobians)
+from .notes import floquet_notes
 from .simulate import simulate_cvodes
 from .trim import TrimProblem
 from .trim_result import TrimResult
@@ -78,113 +73,6 @@ def label_modes(modes, speed: float) -> list[Mode]:
     return out
 
 
-def _branch_from(mu: complex, T: float, target: complex) -> int:
-    base = cmath.log(complex(mu)) / T
-    return int(round((target.imag - base.imag) * T / (2 * math.pi)))
-
-
-def exponent_continuation(model, trim, *, steps: int = 8) -> dict:
-    """Continue the reduced multipliers from zero flapping and twist amplitude to the trim's.
-
-    The homotopy scales amplitude and twist amplitude by s in [0, 1] at the trim's tail pitch and other
-    parameters, solving the periodic orbit (no targets: the climb rate is free) at each step, warm-started
-    from the trim down. At s = 0 the system is time-invariant and the exponents are the eigenvalues of its
-    Jacobian (branch 0 by definition); each later exponent takes the branch nearest its previous value.
-
-    Parameters
-    ----------
-    model : Model
-        The vehicle model.
-    trim : TrimResult
-        A verified trim.
-    steps : int
-        Homotopy steps from s = 0 to 1.
-
-    Returns
-    -------
-    dict
-        ``scale``, ``exponents`` (per step, [re, im] of each exponent), ``final_exponents``, ``branches``.
-    """
-    prob = TrimProblem(model, free=(), targets=(), mesh=trim.mesh)
-    d = model.description
-    ia, ib = d.index("params", "amplitude"), d.index("params", "twist_amplitude")
-    T = trim.period_s
-    scales = np.linspace(0.0, 1.0, int(steps) + 1)[::-1]
-    orbits, guess = {}, trim
-    altitude = float(model.altitude_of(trim.x0))
-    for sc in scales:
-        p = trim.p.copy()
-        p[ia] *= sc
-        p[ib] *= sc
-        r = prob.solve((), p=p, tail_pitch=trim.tail_pitch, altitude=altitude, guess=guess, raise_on_failure=False)
-        if not r.success:
-            raise FloquetError("exponent continuation", r.record.describe(), r.record.iterations,
-                               dict(r.record.residuals), r,
-                               f"No periodic orbit at amplitude scale {sc:g}; the branch cross-check is unavailable "
-                               "(the harmonic branch stands alone)")
-        orbits[sc] = r
-        guess = r
-    system = model.periodic_system()
-    per = d.indices("states", d.periodic_states)
-    path, prev, branches = [], None, None
-    for sc in scales[::-1]:
-        r = orbits[sc]
-        phi, mults, trivial, _, _, A = analyse_orbit(system, t=r.t, X=r.X, p=r.orbit.p, period=T, mesh=r.mesh,
-                                                    periodic_states=d.periodic_states, autonomous=False)
-        mu = mults[trivial:]
-        if prev is None:
-            lam = np.linalg.eigvals(A[0][np.ix_(per, per)])  # time-invariant: every node has the same Jacobian
-            mu = match_nearest(np.exp(lam * T), mu)
-            prev = np.array([(cmath.log(m) + 2j * math.pi * _branch_from(m, T, l_)) / T for m, l_ in zip(mu, lam)])
-            branches = [0] * len(mu)
-        else:
-            mu = match_nearest(np.exp(prev * T), mu)
-            branches = [_branch_from(m, T, l_) for m, l_ in zip(mu, prev)]
-            prev = np.array([(cmath.log(m) + 2j * math.pi * k) / T for m, k in zip(mu, branches)])
-        path.append(prev.copy())
-    return {"scale": scales[::-1].tolist(), "exponents": [[[v.real, v.imag] for v in row] for row in path],
-            "final_exponents": [[v.real, v.imag] for v in path[-1]], "branches": branches}
-
-
-#: the variational equations' mesh: the trim's with every interval split in this many
-VARIATIONAL_REFINEMENT = 2
-
-
-def variational_jacobians(model, trim, refinement: int = VARIATIONAL_REFINEMENT):
-    """``df/dx`` along a trim orbit at the collocation points of its mesh refined ``refinement`` times.
-
-    Parameters
-    ----------
-    model : Model
-        The vehicle model (its compiled Jacobian ``flow_jac_xu``, mapped on threads).
-    trim : TrimResult
-        The orbit (its collocation polynomial gives the states between its nodes).
-    refinement : int
-        Intervals of the variational mesh per interval of the trim's.
-
-    Returns
-    -------
-    (mesh, A_nodes) : (Mesh, ndarray (nodes - 1, nx, nx))
-        The variational mesh and ``df/dx`` at its collocation points (zero at the interval starts, which
-        the condensation does not use).
-    """
-    mkey = ("variational_mesh", trim.mesh, int(refinement))
-    if mkey not in model.cache:  # the refined mesh's nodes, built once per trim mesh
-        fine = trim.mesh.refined(refinement)
-        model.cache[mkey] = (fine, fine.nodes(), fine.collocation_index())
-    mesh, s, idx = model.cache[mkey]
-    X = interpolate_nodes(trim.mesh, trim.X, s[idx])
-    npar = len(model.description.params)
-    key = ("flow_jac_xu_buffered", idx.size)
-    if key not in model.cache:  # built once per model and size; evaluated into its own arrays
-        model.cache[key] = BufferedMap(model.compiled_jacobian().function, idx.size, ["A"], map_threads())
-    A = model.cache[key](s[idx] * trim.period_s, X.T, trim.orbit.p[npar:], trim.orbit.p[:npar])["A"]
-    nx = model.nx
-    out = np.zeros((s.size - 1, nx, nx))
-    out[idx] = A.reshape(idx.size, nx, nx).transpose(0, 2, 1)  # column-major per point
-    return mesh, out
-
-
 def _simulated_growth(model, trim, mode: Mode, phi_red: np.ndarray, periods: int, eps: float = 1e-5):
     """Growth per period of the mode's component in a nonlinear flight from the perturbed orbit (over fewer
     periods for a mode that decays by more than 1e-6 sooner: below that its component is integration noise)."""
@@ -206,7 +94,7 @@ def _simulated_growth(model, trim, mode: Mode, phi_red: np.ndarray, periods: int
     return float(np.abs(c[-1] / c[0]) ** (1.0 / periods)), tuple((np.abs(c) / abs(c[0])).tolist())
 
 
-def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: int = 8, refine: bool | None = None,
+def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: int = CONTINUATION_STEPS, refine: bool | None = None,
                     confirm: bool | None = None, confirm_periods: int = 4,
                     lateral: bool | None = None) -> FloquetResult:
     """Floquet analysis of a vehicle trim (see :func:`ornithopter_ocp.analysis.modes.floquet`).
@@ -217,9 +105,10 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
     trim : TrimResult
         A verified trim.
     verify : bool
-        Run every cross-check: CVODES monodromy, refined mesh, exponent continuation, growth check.
+        Run every cross-check: the integrated (CVODES) monodromy, refined mesh, exponent continuation, growth check.
     continuation_steps : int
-        Steps of the amplitude homotopy of the branch cross-check.
+        Steps of the amplitude homotopy of the branch cross-check to begin with (doubled while a step moves an
+        exponent too far, :func:`~ornithopter_ocp.analysis.mode_checks.exponent_continuation`).
     refine, confirm : bool, optional
         Run the refined-mesh check / the growth check (default: ``verify``).
     confirm_periods : int
@@ -259,19 +148,21 @@ def vehicle_floquet(model, trim, *, verify: bool = False, continuation_steps: in
     if verify:
         t0 = time.perf_counter()
         check, diagnostics["multiplier_agreement"], phi_s = sensitivity_check(
-            system, trim.x0, trim.orbit.p, trim.period_s, phi, mults, trivial, d.periodic_states)
+            system, trim.x0, trim.orbit.p, trim.period_s, phi, mults, trivial, d.periodic_states,
+            integrator=compiled_monodromy(model))
         checks.append(check)
         timings["sensitivity"] = time.perf_counter() - t0
     if refine:
         t0 = time.perf_counter()
         fine = _refined_trim(model, trim)
-        _, mults_f, *_ = analyse_orbit(system, t=fine.t, X=fine.X, p=fine.orbit.p, period=fine.period_s,
-                                       mesh=fine.mesh, periodic_states=d.periodic_states, autonomous=False)
+        fmesh, A_fine = variational_jacobians(model, fine, refinement=1)  # at its own collocation points
+        _, mults_f, *_ = analyse_orbit(system, t=None, X=None, p=fine.orbit.p, period=fine.period_s, mesh=fmesh,
+                                       periodic_states=d.periodic_states, autonomous=False, A_nodes=A_fine)
         checks.append(mesh_change_check(mults, mults_f, trivial, trim.mesh))
         timings["refinement"] = time.perf_counter() - t0
     if verify:
         t0 = time.perf_counter()
-        modes, cont = _cross_check_branches(model, trim, modes, continuation_steps)
+        modes, cont = cross_check_branches(model, trim, modes, continuation_steps)
         extras["continuation"] = cont
         timings["continuation"] = time.perf_counter() - t0
     if confirm and confirm_periods > 0:
@@ -328,26 +219,6 @@ def _refined_trim(model, trim):
                       altitude=float(model.altitude_of(trim.x0)), guess=trim)
 
 
-def _cross_check_branches(model, trim, modes, steps: int):
-    """Branches by continuation from zero flapping beside the harmonic ones; disagreement is flagged."""
-    try:
-        cont = exponent_continuation(model, trim, steps=steps)
-    except FloquetError as exc:
-        return modes, {"error": str(exc)}
-    T = trim.period_s
-    lam_c = [complex(a, b) for a, b in cont["final_exponents"]]
-    out = []
-    for m in modes:
-        # the continued exponent of this multiplier (its conjugate partner for Im < 0)
-        j = int(np.argmin([min(abs(np.exp(l_ * T) - m.multiplier), abs(np.exp(l_.conjugate() * T) - m.multiplier))
-                           for l_ in lam_c]))
-        target = lam_c[j] if abs(np.exp(lam_c[j] * T) - m.multiplier) <= abs(
-            np.exp(lam_c[j].conjugate() * T) - m.multiplier) else lam_c[j].conjugate()
-        k = _branch_from(m.multiplier, T, target)
-        out.append(replace(m, continuation_branch=k, branch_ambiguous=m.branch_ambiguous or k != m.branch))
-    return out, cont
-
-
 __all__ += ["FLOQUET_TOL"]
 
 
@@ -364,7 +235,7 @@ def floquet(*args, verify: bool = False, **kwargs) -> FloquetResult:
         The orbit: a verified :class:`~ornithopter_ocp.periodic.orbit.PeriodicOrbit` (``success``, its ``system``
         attached), or a verified vehicle trim, optionally after its model.
     verify : bool
-        Also the CVODES monodromy (``method_agreement``) and the refined-mesh multipliers
+        Also the integrated (CVODES) monodromy (``method_agreement``) and the refined-mesh multipliers
         (``mesh_change``); the vehicle path adds the continuation cross-check and the growth check.
     **kwargs
         Options of :func:`vehicle_floquet` (a vehicle trim only).

@@ -54,7 +54,7 @@ def mode_rows(case: str, data: dict) -> list[tuple]:
 def _lateral(ctx: StudyContext) -> StageResult:
     model = ctx.model6
     trim = paper_trim(model, ctx.scenario, search_others=False)
-    # a quick run (the test suite's) leaves out the two slowest checks: CVODES sensitivities and the continuation
+    # a quick run (the test suite's) leaves out the two slowest checks: the integrated monodromy and the continuation
     quick = ctx.scenario.quick
     res = floquet(model, trim, verify=not quick, refine=True, confirm=True, lateral=True,
                   continuation_steps=ctx.scenario.modes.continuation_steps)
@@ -120,7 +120,7 @@ def report_lines(out) -> list[str]:
     verified = []
     for name, words in (("fd_monodromy", "lateral multipliers against a finite-difference monodromy of independent "
                                          "CVODES re-integrations"),
-                        ("method_agreement", "collocation monodromy against CVODES forward sensitivities"),
+                        ("method_agreement", "collocation monodromy against CVODES on the variational equations"),
                         ("mesh_change", "multipliers on a twice finer mesh"),
                         ("growth", "growth of a nonlinear perturbed flight per period against abs(mu)"),
                         ("planar_agreement", "longitudinal multipliers against the planar model's")):
