@@ -1,5 +1,7 @@
-"""Floquet multipliers: Mathieu's equation, the time-invariant limit, agreement of the two monodromy
-methods on the vehicle, the growth of simulated perturbations, and mode periods that depend on no setting."""
+"""Floquet multipliers: Mathieu's equation, the time-invariant limit, a linear periodic system with known
+multipliers (both monodromy methods of ``verify``), agreement of the two methods on the vehicle, the cache of the
+verification (a second call builds nothing), the growth of simulated perturbations, and mode periods that depend
+on no setting."""
 
 import math
 
@@ -10,6 +12,8 @@ import scipy.linalg
 
 import ornithopter_ocp as oo
 from ornithopter_ocp.analysis.modes import vehicle_floquet
+from ornithopter_ocp.periodic import floquet as floquet_module
+from ornithopter_ocp.periodic import refine, variational
 from ornithopter_ocp.analysis.trim import TrimProblem
 from ornithopter_ocp.periodic.collocation import Mesh
 from ornithopter_ocp.periodic.floquet import Mode, jacobian_at_nodes
@@ -61,6 +65,87 @@ def test_qr_accumulated_product_equals_plain_product():
         plain = m @ plain
     assert np.abs(product_qr(mats) - plain).max() < 1e-10 * np.abs(plain).max()
 
+
+#: Markus and Yamabe's coefficient a: the solutions e^{(a - 1) t} (-cos t, sin t) and e^{-t} (sin t, cos t)
+MY_A = 0.5
+
+
+def _markus_yamabe():
+    """x' = A(t) x + p (cos 2t, 0) with Markus and Yamabe's pi-periodic A(t): over one period the multipliers are
+    -exp((a - 1) pi) and -exp(-pi) (the two solutions change sign with cos t and sin t), whatever the forcing."""
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p", 1)
+    c, s = ca.cos(t), ca.sin(t)
+    A = ca.vertcat(ca.horzcat(-1 + MY_A * c**2, 1 - MY_A * s * c), ca.horzcat(-1 - MY_A * s * c, -1 + MY_A * s**2))
+    return ca.Function("markus_yamabe", [t, x, p], [ca.mtimes(A, x) + p[0] * ca.vertcat(ca.cos(2 * t), 0)])
+
+
+def _my_orbit(forcing):
+    ts = np.linspace(0.0, math.pi, 9)
+    return oo.periodic_orbit(_markus_yamabe(), (ts, np.zeros((2, ts.size))), period=math.pi, p=[forcing])
+
+
+def test_verified_multipliers_of_a_linear_periodic_system_are_the_known_ones():
+    known = np.sort([-math.exp((MY_A - 1) * math.pi), -math.exp(-math.pi)])
+    f = oo.floquet(_my_orbit(1.0), verify=True)
+    assert f.success, f.record.describe()
+    assert np.abs(np.sort(f.multipliers.real) - known).max() < 1e-10  # collocation condensation
+    assert np.abs(f.multipliers.imag).max() < 1e-12
+    integrated = np.linalg.eigvals(f.monodromy_sensitivity)  # CVODES on the variational equations
+    assert np.abs(np.sort(integrated.real) - known).max() < 1e-10
+    assert f.method_agreement < 1e-10 and f.multiplier_agreement < 1e-10
+    assert "variational equations" in f.record.check("method_agreement").description
+
+
+class _Counted:
+    """Counts the constructions of the classes and calls of the functions it replaces."""
+
+    def __init__(self, monkeypatch):
+        self.builds: dict = {}
+        self.monkeypatch = monkeypatch
+
+    def cls(self, module, name):
+        base = getattr(module, name)
+        builds = self.builds
+
+        class Counted(base):
+            def __init__(self, *args, **kwargs):
+                builds[name] = builds.get(name, 0) + 1
+                super().__init__(*args, **kwargs)
+
+        self.monkeypatch.setattr(module, name, Counted)
+
+    def fn(self, module, name):
+        base = getattr(module, name)
+
+        def counted(*args, **kwargs):
+            self.builds[name] = self.builds.get(name, 0) + 1
+            return base(*args, **kwargs)
+
+        self.monkeypatch.setattr(module, name, counted)
+
+
+def test_a_second_verified_floquet_of_the_same_system_builds_nothing(monkeypatch):
+    """The integrated monodromy, the refined problem and the Jacobian are kept in the system's engine: another
+    orbit of the same ODE (other forcing) is verified without building an integrator, a problem or a solver."""
+    first = oo.floquet(_my_orbit(1.0), verify=True)
+    count = _Counted(monkeypatch)
+    count.cls(variational, "VariationalMonodromy")
+    count.cls(refine, "PeriodicBVP")
+    count.fn(floquet_module, "jacobian_function")
+    count.fn(ca, "integrator")
+    count.fn(ca, "nlpsol")
+    second = oo.floquet(_my_orbit(2.0), verify=True)
+    assert second.success and count.builds == {}
+    assert np.abs(second.multipliers - first.multipliers).max() < 1e-10  # linear: the forcing changes no multiplier
+
+
+def test_a_second_verified_vehicle_floquet_builds_no_monodromy_or_problem(monkeypatch, model, paper_trim, paper_modes):
+    count = _Counted(monkeypatch)
+    count.cls(variational, "VariationalMonodromy")
+    count.cls(refine, "PeriodicBVP")
+    f = vehicle_floquet(model, paper_trim, verify=True, confirm=False)
+    assert f.success and count.builds == {}
+    assert f.method_agreement == paper_modes.method_agreement
 
 
 def _per(model):
