@@ -125,19 +125,6 @@ def branch_from(mu: complex, T: float, target: complex) -> int:
     return int(round((target.imag - base.imag) * T / (2 * math.pi)))
 
 
-def _predicted(orbits: dict, sc: float):
-    """The start at scale ``sc``: the nearest solved orbit above, its decision vector extrapolated linearly from
-    the next one above when both are of the homotopy's problem (a secant predictor: one Jacobian per step)."""
-    above = sorted(k for k in orbits if k > sc)
-    b = orbits[above[0]]
-    if len(above) < 2 or b.z is None or orbits[above[1]].z is None or orbits[above[1]].free != b.free or \
-            orbits[above[1]].z.shape != b.z.shape:
-        return b
-    a = orbits[above[1]]
-    w = (above[0] - sc) / (above[1] - above[0])
-    return replace(b, z=b.z + w * (b.z - a.z))
-
-
 def _orbits_at(model, trim, scales, orbits: dict) -> None:
     """Solve the homotopy's orbits at the scales not in ``orbits`` (keyed by the rounded scale), from the top down,
     each warm from the nearest solved scale above."""
@@ -148,7 +135,7 @@ def _orbits_at(model, trim, scales, orbits: dict) -> None:
     for sc in sorted(scales, reverse=True):
         if round(sc, 12) in orbits:
             continue
-        guess = _predicted(orbits, sc)
+        guess = orbits[min(k for k in orbits if k > sc)]
         p = trim.p.copy()
         p[ia] *= sc
         p[ib] *= sc
