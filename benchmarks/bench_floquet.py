@@ -16,8 +16,15 @@ Timed (the trim itself not included):
   + ``monodromy_collocation`` (condensation, no integration); the condensation alone is shown too;
 * for comparison, the same on the trim's own mesh, with df/dx from the compiled Jacobian and from an SX
   Jacobian Function (the earlier default);
-* ``sensitivity`` -- ``monodromy_sensitivity`` (CVODES forward sensitivities, rtol = atol = 1e-12, the
-  check of ``floquet(..., verify=True)``);
+* ``variational (verify check)`` -- the ``method_agreement`` check of ``floquet(..., verify=True)``: CVODES
+  (Adams, rtol = atol = 1e-12) on the orbit and its variational equations with the compiled Jacobian
+  (``ornithopter_ocp.analysis.mode_checks.compiled_monodromy``, built once per model);
+* ``sensitivity (earlier check)`` -- ``monodromy_sensitivity`` (CVODES forward sensitivities of an SX flow,
+  rtol = atol = 1e-12: the check ``verify=True`` ran before; a third of the rounds, like the baseline);
+* ``floquet verify`` -- ``oo.floquet(model, trim, verify=True)`` (every cross-check: the integrated monodromy,
+  the refined mesh, the branch continuation, the flown perturbations): its first call in the process, right after the
+  trim (the refined problem, the continuation problem and the integrator built), repeated calls on the same trim, and a
+  call on another trim of the same definition (a climbing trim, 0.3 m/s) that builds nothing;
 * baseline ``fd_dop853`` -- central differences (step 1e-6 max(1, |x0_i|)) of one period of
   ``scipy.integrate.solve_ivp(method="DOP853", rtol=1e-10, atol=1e-12)`` on the numpy wrapper of
   ``model.rhs`` from the trim's x0 (12 integrations).
@@ -27,7 +34,8 @@ own floor, against rtol = atol = 1e-12, is printed); the multipliers of the refi
 are printed beside as a second opinion.
 
 Targets (MET / MISSED): ``floquet`` under :data:`FLOQUET_TARGET` s; collocation monodromy under
-:data:`COLLOC_TARGET` s with multiplier error below :data:`MULT_ACCURACY`. Ratios are baseline / method.
+:data:`COLLOC_TARGET` s with multiplier error below :data:`MULT_ACCURACY`; ``floquet(verify=True)`` under
+:data:`VERIFY_TARGET` s, first call and repeated. Ratios are baseline / method.
 
 Run as ``python benchmarks/bench_floquet.py [--repeats 15]``; writes ``benchmarks/results/bench_floquet.json``.
 """
@@ -44,7 +52,7 @@ from _common import header, stats, target_line, timed, write_results
 from scipy.integrate import solve_ivp
 
 import ornithopter_ocp as oo
-from ornithopter_ocp.analysis.modes import variational_jacobians
+from ornithopter_ocp.analysis.mode_checks import compiled_monodromy, variational_jacobians
 from ornithopter_ocp.analysis.scenario import load_scenario
 from ornithopter_ocp.periodic.collocation import Mesh
 from ornithopter_ocp.periodic.floquet import jacobian_at_nodes
@@ -57,6 +65,8 @@ FD_RTOL, FD_ATOL, FD_STEP = 1e-10, 1e-12, 1e-6
 FLOQUET_TARGET = 0.050
 COLLOC_TARGET = 0.010
 MULT_ACCURACY = 1e-9
+VERIFY_TARGET = 2.0
+VERIFY_REPEATS = 3
 
 
 def match_error(ref: np.ndarray, mu: np.ndarray) -> float:
@@ -105,6 +115,28 @@ def other_trims_errors(model) -> dict:
     return errs
 
 
+def verify_timings(model, tr, mesh) -> dict:
+    """``oo.floquet(model, trim, verify=True)``: the first call, repeated calls and a call on another trim of the
+    same definition (climbing at 0.3 m/s, warm from the paper trim), with each call's internal timings."""
+    first, t_first = timed(lambda: oo.floquet(model, tr, verify=True))
+    runs = [timed(lambda: oo.floquet(model, tr, verify=True)) for _ in range(VERIFY_REPEATS)]
+    climb = oo.TrimProblem(model, mesh=mesh).solve([0.3], p=tr.p, altitude=float(model.altitude_of(tr.x0)), guess=tr)
+    other, t_other = timed(lambda: oo.floquet(model, climb, verify=True))
+    rep = stats([dt for _, dt in runs])
+    print(f"oo.floquet(verify=True): first call {t_first:.2f} s, repeated median {rep['median_s']:.2f} s (best "
+          f"{rep['best_s']:.2f}), another trim (climb 0.3 m/s) {t_other:.2f} s; all checks passed: "
+          f"{first.success and all(r.success for r, _ in runs) and other.success}")
+    for label, r in (("first", first), ("repeated", runs[-1][0]), ("another trim", other)):
+        print(f"  {label:<13} " + ", ".join(f"{k} {v:.3f} s" for k, v in r.timings.items()))
+    print(f"  method_agreement max |Phi_colloc - Phi_CVODES| {first.method_agreement:.2e}, multipliers "
+          f"{first.multiplier_agreement:.2e}; {first.record.check('method_agreement').description}")
+    return {"first_s": t_first, "repeated": rep, "another_trim_s": t_other, "success": bool(first.success),
+            "method_agreement": first.method_agreement, "multiplier_agreement": first.multiplier_agreement,
+            "check": first.record.check("method_agreement").description,
+            "timings_first_s": dict(first.timings), "timings_repeated_s": dict(runs[-1][0].timings),
+            "timings_another_trim_s": dict(other.timings)}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=15, help="timing rounds (the baseline: a third of them)")
@@ -122,6 +154,9 @@ def main(argv=None) -> int:
     idx = mesh.collocation_index()
     print(f"paper trim ({t_trim:.2f} s): {mesh.intervals} x {mesh.degree} {mesh.scheme}, T = {T:g} s, tail pitch "
           f"{np.degrees(tr.tail_pitch):.4f} deg, periodicity residual {tr.periodicity_residual:.1e}")
+
+    # first: nothing of the verification built yet in this process (the refined trim below would build its problem)
+    verify = verify_timings(model, tr, mesh)
 
     def mults(phi):
         return np.linalg.eigvals(np.asarray(phi)[np.ix_(per, per)])
@@ -184,9 +219,14 @@ def main(argv=None) -> int:
         return phi
 
     fq_first, t_fq_first = timed(lambda: oo.floquet(model, tr))
+
+    def variational():
+        return compiled_monodromy(model)(tr.x0, theta, T)[0]
+
     methods = {"floquet": lambda: oo.floquet(model, tr), "collocation": colloc, "condensation only": condense_only,
                "collocation, trim's mesh, compiled Jacobian": colloc_compiled_jac,
-               "collocation, trim's mesh, SX Jacobian": colloc_trim_mesh_sx, "sensitivity": sensitivity,
+               "collocation, trim's mesh, SX Jacobian": colloc_trim_mesh_sx,
+               "variational (verify check)": variational, "sensitivity (earlier check)": sensitivity,
                "fd_dop853 (baseline)": fd_baseline}
     for fn in methods.values():  # warm-up
         fn()
@@ -195,7 +235,7 @@ def main(argv=None) -> int:
     n_base = max(1, repeats // 3)
     for rnd in range(repeats):
         for k, fn in methods.items():
-            if k.startswith("fd_") and rnd >= n_base:
+            if (k.startswith("fd_") or k.startswith("sensitivity")) and rnd >= n_base:
                 continue
             out[k], dt = timed(fn)
             times[k].append(dt)
@@ -224,6 +264,11 @@ def main(argv=None) -> int:
         target_line("oo.floquet multiplier error vs CVODES 1e-13", errs["floquet"], MULT_ACCURACY, "", fmt=".2e"),
         target_line("oo.floquet multiplier error, worst of the other trims", max(others.values()), MULT_ACCURACY, "",
                     fmt=".2e"),
+        target_line("oo.floquet(model, trim, verify=True), first call", verify["first_s"], VERIFY_TARGET, " s"),
+        target_line("oo.floquet(model, trim, verify=True), repeated (median)", verify["repeated"]["median_s"],
+                    VERIFY_TARGET, " s"),
+        target_line("verify check: integrated vs collocation multipliers", verify["multiplier_agreement"],
+                    MULT_ACCURACY, "", fmt=".2e"),
     ]
     total = time.perf_counter() - t_script
     print(f"total script time {total:.1f} s")
@@ -233,7 +278,7 @@ def main(argv=None) -> int:
                       "floor_vs_1e-12": floor, "refined_trim_error": match_error(mu_ref, mu_fine)},
         "first_floquet_call_s": t_fq_first, "times": st, "multiplier_errors": errs,
         "ratios_baseline_over": {k: fd / med[k] for k in methods}, "floquet_timings_s": dict(fq.timings),
-        "other_trims_errors": others, "targets": targets, "total_time_s": total})
+        "other_trims_errors": others, "verify": verify, "targets": targets, "total_time_s": total})
     return 0
 
 
