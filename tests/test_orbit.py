@@ -218,3 +218,26 @@ def test_a_parameter_scan_builds_the_engine_once_and_gives_the_fresh_answers():
     fresh = oo.periodic_orbit(vdp(), [1.0, 0.0], period=period, p=[0.65])
     np.testing.assert_allclose(again.x0, fresh.x0, atol=1e-12)
     assert engine_of(vdp(), period=period) is not engine_of(vdp(), period=2 * period)  # the period is part of it
+
+
+def test_the_loose_flight_from_a_state_guess_only_starts_newton():
+    """The flight from a state guess runs at TRANSIENT_TOL (looser than the orbit's tolerance: it only makes
+    Newton's starting orbit); the verified orbit is the one solved from samples of a tight flight (SciPy DOP853 at
+    1e-12) over the same periods."""
+    from ornithopter_ocp.periodic.orbit import TRANSIENT_TOL
+
+    assert TRANSIENT_TOL > 1e-8
+    t, x, p = ca.SX.sym("t"), ca.SX.sym("x", 2), ca.SX.sym("p", 1)
+    ode = ca.Function("duffing_loose", [t, x, p], [ca.vertcat(x[1], -0.1 * x[1] - x[0] - 0.5 * x[0] ** 3
+                                                              + p[0] * ca.cos(1.2 * t))])
+    T = 2 * math.pi / 1.2
+    loose = oo.periodic_orbit(ode, [1.0, 0.0], period=T, p=[0.3])
+
+    def f(tt, y):
+        return [y[1], -0.1 * y[1] - y[0] - 0.5 * y[0] ** 3 + 0.3 * math.cos(1.2 * tt)]
+
+    ts = np.linspace(20 * T, 21 * T, 201)
+    X = solve_ivp(f, (0.0, 21 * T), [1.0, 0.0], t_eval=ts, **TOL).y
+    tight = oo.periodic_orbit(ode, (ts - ts[0], X), period=T, p=[0.3])
+    assert loose.success and tight.success and loose.periodicity_residual <= 1e-8
+    np.testing.assert_allclose(loose.x0, tight.x0, atol=1e-9)

@@ -32,6 +32,9 @@ __all__ = ["PeriodicOrbit", "OrbitError", "periodic_orbit", "refine_orbit", "DEF
 
 #: the starting mesh of :func:`periodic_orbit` (refined automatically until verified)
 DEFAULT_ORBIT_MESH = Mesh(40, 6)
+#: CVODES tolerance (rtol = atol) of the flight from a state guess: it only makes Newton's starting orbit (the
+#: orbit is then solved and verified at ``tol``), and it is most of a repeated call's time (half the steps of 1e-8)
+TRANSIENT_TOL = 1e-6
 
 
 class OrbitError(SolverError):
@@ -159,8 +162,8 @@ def _transient_integrator(system: PeriodicSystem, grid: np.ndarray) -> ca.Functi
     # a NaN or Inf in the right-hand side stops the flight at once (CVODES would otherwise retry ever smaller
     # steps, for minutes, each with a warning)
     return ca.integrator("transient", "cvodes", {"x": x, "t": t, "p": pp, "ode": xdot}, 0.0, grid[1:].tolist(),
-                         {"abstol": 1e-8, "reltol": 1e-8, "max_num_steps": 10_000_000, "regularity_check": True,
-                          "show_eval_warnings": False})
+                         {"abstol": TRANSIENT_TOL, "reltol": TRANSIENT_TOL, "max_num_steps": 10_000_000,
+                          "regularity_check": True, "show_eval_warnings": False})
 
 
 def _trajectory(system: PeriodicSystem, x0, p, t_end: float, n_out: int, cache=None, t_from: float = 0.0):
