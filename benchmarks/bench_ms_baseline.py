@@ -17,11 +17,11 @@ points spread along the same flight).
 Package: ``oo.periodic_orbit(ode, x_guess, period=T, p=[tail_pitch], transient=0)`` with the ODE calling the
 model's compiled flow (built with the model, outside the timing); the first call after ``clear_engines()``
 (it builds the collocation problems, the solvers and the integrators) and the repeated calls on the other tail
-pitches (the engine kept by the ODE's content), :data:`ROUNDS` rounds, the median reported.
+pitches (the engine kept by the ODE's content), :data:`ROUNDS` rounds, the medians reported.
 
 Baseline: :class:`ms_lm.MultipleShooting`, N segments (N + 1 points) per period for each N of
-:data:`SEGMENTS` (40 = the package's collocation intervals, the same mesh meaning, and fewer, which this orbit
-prefers), the (d + d^2) variational system compiled to C, CVODES (Adams) at the loosest tolerance of
+:data:`SEGMENTS` (40 = the package's collocation intervals, the same mesh meaning; fewer, which this orbit
+prefers, down to multiflap's default of M = 2 points, N = 1), the (d + d^2) variational system compiled to C, CVODES (Adams) at the loosest tolerance of
 :data:`INTEG_TOLS` at which every orbit of the scan passes the accuracy below (the scan at that tolerance is
 the one timed); LM until max |E| < :data:`LM_TOL`.
 Built (and compiled) once outside the timing; a solve is timed from the guess to convergence.
@@ -59,7 +59,7 @@ from ornithopter_ocp.periodic.reintegrate import Reintegrator
 SCAN_DEG = (9.0, 9.2, 9.4, 9.6, 9.8, 10.0, 10.2)
 ALTITUDE = 10.5
 GUESS_SCALE = 1.05
-SEGMENTS = (40, 10, 4)
+SEGMENTS = (40, 10, 4, 2, 1)
 INTEG_TOLS = tuple(10.0**-k for k in range(8, 13))
 LM_TOL = 0.1 * PERIODICITY_TOL
 ROUNDS = 2
@@ -101,17 +101,19 @@ class Check:
 
 
 def library_scan(ode, T, x_guess, rounds: int) -> dict:
-    """First call (engine built) and the repeated calls over the scan, ``rounds`` times."""
-    clear_engines()
+    """Each round: the first call after ``clear_engines()`` (the engine built) and the repeated calls over the rest
+    of the scan."""
     rad = [math.radians(v) for v in SCAN_DEG]
-    first, t_first = timed(lambda: oo.periodic_orbit(ode, x_guess, period=T, p=[rad[0]], transient=0.0))
-    orbits, times, each = {SCAN_DEG[0]: first}, [], {SCAN_DEG[0]: t_first}
+    firsts, times, orbits, each = [], [], {}, {}
     for _ in range(rounds):
-        for deg, r in zip(SCAN_DEG[1:], rad[1:]):
-            orbits[deg], dt = timed(lambda: oo.periodic_orbit(ode, x_guess, period=T, p=[r], transient=0.0))
-            times.append(dt)
+        clear_engines()
+        for k, (deg, r) in enumerate(zip(SCAN_DEG, rad)):
+            orbit, dt = timed(lambda r=r: oo.periodic_orbit(ode, x_guess, period=T, p=[r], transient=0.0))
+            (firsts if k == 0 else times).append(dt)
+            orbits.setdefault(deg, orbit)
             each.setdefault(deg, dt)
-    return {"first": first, "first_s": t_first, "repeated": stats(times), "orbits": orbits, "each_s": each}
+    return {"first": orbits[SCAN_DEG[0]], "first_s": statistics.median(firsts), "first_all_s": firsts,
+            "repeated": stats(times), "orbits": orbits, "each_s": each}
 
 
 def baseline(ode, T, N: int, x_guess, check: Check) -> dict:
@@ -119,7 +121,7 @@ def baseline(ode, T, N: int, x_guess, check: Check) -> dict:
     :data:`INTEG_TOLS` at which every orbit of the scan passes the accuracy (the scan of that tolerance timed)."""
     build = 0.0
     for tol in INTEG_TOLS:
-        ms, dt = timed(lambda: MultipleShooting(ode, T, N, rtol=tol, atol=tol, threads=map_threads()))
+        ms, dt = timed(lambda tol=tol: MultipleShooting(ode, T, N, rtol=tol, atol=tol, threads=map_threads()))
         build += dt
         first = ms.solve(x_guess, [math.radians(SCAN_DEG[0])], tol=LM_TOL)
         if check(first.x0, math.radians(SCAN_DEG[0]))["periodicity"] > PERIODICITY_TOL:  # the scan would fail too
@@ -152,6 +154,21 @@ def compare(lib: dict, base: dict, check: Check) -> tuple[list, bool]:
     return rows, bool(ok)
 
 
+def table(lib: dict, out: dict) -> None:
+    """Per tail pitch: the orbit's mean airspeed and climb rate, the package's Newton iterations and time (first
+    round), each baseline's LM iterations and time."""
+    print(f"  {'tail deg':>8} {'airspeed':>8} {'climb':>7} {'pkg it':>6} {'pkg ms':>6}" +
+          "".join(f" {'N=' + str(N) + ' it':>8} {'s':>6}" for N in out))
+    for i, deg in enumerate(SCAN_DEG):
+        if not out:
+            break
+        r0 = next(iter(out.values()))["orbits"][i]
+        print(f"  {deg:8.1f} {r0['airspeed_mps']:8.4f} {r0['climb_rate_mps']:7.3f} "
+              f"{r0['library_newton_iterations']:6d} {lib['each_s'][deg] * 1e3:6.0f}"
+              + "".join(f" {o['orbits'][i]['baseline_lm_iterations']:8d} {o['orbits'][i]['baseline_time_s']:6.3f}"
+                        for o in out.values()))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=ROUNDS, help="rounds of the package's repeated calls")
@@ -174,7 +191,7 @@ def main(argv=None) -> int:
 
     lib = library_scan(lib_ode, T, x_guess, args.rounds)
     med = lib["repeated"]["median_s"]
-    print(f"package periodic_orbit: first call {lib['first_s'] * 1e3:.0f} ms (build "
+    print(f"package periodic_orbit: first call median {lib['first_s'] * 1e3:.0f} ms (build "
           f"{lib['first'].record.build_time_s * 1e3:.0f} ms), repeated median {med * 1e3:.0f} ms (best "
           f"{lib['repeated']['best_s'] * 1e3:.0f} ms, {lib['repeated']['runs']} calls): "
           f"{lib['first_s'] / med:.1f}x", flush=True)
@@ -201,15 +218,7 @@ def main(argv=None) -> int:
               f"{max(r['x0_difference'] for r in rows):.1e}; all verified {ok}")
         out[N] = {"tol": b["tol"], "build_s": b["build_s"], "per_orbit": b["per_orbit"], "ratio": b["ratio"],
                   "all_verified": ok, "orbits": rows}
-    print(f"  {'tail deg':>8} {'airspeed':>8} {'climb':>7} {'pkg it':>6} {'pkg ms':>6}" +
-          "".join(f" {'N=' + str(N) + ' it':>8} {'s':>6}" for N in out))
-    for i, deg in enumerate(SCAN_DEG):
-        r0 = next(iter(out.values()))["orbits"][i] if out else None
-        t_pkg = lib["each_s"][deg]
-        line = (f"  {deg:8.1f} {r0['airspeed_mps']:8.4f} {r0['climb_rate_mps']:7.3f} "
-                f"{r0['library_newton_iterations']:6d} {t_pkg * 1e3:6.0f}") if r0 else f"  {deg:8.1f}"
-        print(line + "".join(f" {o['orbits'][i]['baseline_lm_iterations']:8d} {o['orbits'][i]['baseline_time_s']:6.3f}"
-                             for o in out.values()))
+    table(lib, out)
     fastest = min(out, key=lambda N: out[N]["per_orbit"]["median_s"]) if out else None
     ratio = out[fastest]["ratio"] if out else float("nan")
     targets = [target_line("repeated periodic_orbit, vehicle: first / repeated", lib["first_s"] / med, FIRST_RATIO,
@@ -226,7 +235,7 @@ def main(argv=None) -> int:
     write_results("bench_ms_baseline", {
         "benchmark": "bench_ms_baseline", "machine": mach, "scan_deg": list(SCAN_DEG), "period_s": T,
         "guess_scale": GUESS_SCALE, "accuracy_required": PERIODICITY_TOL, "lm_tol": LM_TOL,
-        "library": {"first_s": lib["first_s"], "first_build_s": lib["first"].record.build_time_s,
+        "library": {"first_s": lib["first_s"], "first_all_s": lib["first_all_s"], "first_build_s": lib["first"].record.build_time_s,
                     "first_intervals": lib["first"].mesh.intervals, "repeated": lib["repeated"],
                     "ratio_first_repeated": lib["first_s"] / med},
         "baselines": {str(N): v for N, v in out.items()}, "fastest_baseline_segments": fastest,
