@@ -19,6 +19,7 @@ from ..vehicle.file import load_vehicle
 from .common import LIMITS, MAX_SWEEP_POINTS, check_args, context_of, emit, override, scenario_of
 from .bifurcation import BOUNDARY_HANDLERS
 from .design import DESIGN_HANDLERS
+from .track import TRACK_HANDLERS
 from .trims import TRIM_HANDLERS
 
 __all__ = ["HANDLERS", "check_args"]
@@ -152,4 +153,4 @@ def _cmd_compile(args) -> int:
 #: subcommand -> handler(args) -> exit code
 HANDLERS: dict = {"wing": _cmd_wing, "sweep": _cmd_sweep, "mass": _cmd_mass, "simulate": _cmd_simulate,
                   "compile": _cmd_compile,
-                  **TRIM_HANDLERS, **DESIGN_HANDLERS, **BOUNDARY_HANDLERS}
+                  **TRIM_HANDLERS, **DESIGN_HANDLERS, **BOUNDARY_HANDLERS, **TRACK_HANDLERS}

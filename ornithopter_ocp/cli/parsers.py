@@ -12,6 +12,7 @@ from ..periodic.riccati import DEFAULT_MAX_DEVIATIONS
 from ..study.plan import STAGES
 from .bifurcation import add_boundary_command
 from .design import add_design_commands
+from .track import add_track_command
 
 __all__ = ["add_subcommands"]
 
@@ -292,3 +293,4 @@ def add_subcommands(sub, fmt) -> None:
         add(sub, fmt)
     add_design_commands(sub, fmt, _common)
     add_boundary_command(sub, fmt, _common)
+    add_track_command(sub, fmt, _common, _trim_file)

@@ -56,7 +56,7 @@ def _trim_for(args, ctx):
     return level_trim(model, scen, speed=args.speed, problem=prob, raise_on_failure=False)
 
 
-def _given_trim(args, ctx, *, dof: int | None = None):
+def given_trim(args, ctx, *, dof: int | None = None):
     """``(trim, its file's object)`` of ``--trim FILE``, checked against the command's vehicle and degrees of freedom
     and set as the context's start trim; None without the flag."""
     if getattr(args, "trim", None) is None:
@@ -70,7 +70,7 @@ def _given_trim(args, ctx, *, dof: int | None = None):
     return trim, d
 
 
-def _note_lines(notes) -> list[str]:
+def note_lines(notes) -> list[str]:
     """A result's notes, one summary line each."""
     return [f"  note: {n}" for n in notes]
 
@@ -111,14 +111,14 @@ def _cmd_trim(args) -> int:
     ctx.write_json(f"trim_{args.case}{_dof_suffix(ctx)}.json", data)
     lines = [trim_line(f"trim {args.case}", r)] + [
         f"  another trim: {o.means['airspeed']:.3f} m/s at tail pitch {math.degrees(o.tail_pitch):.3f} deg"
-        for o in r.other_trims] + _note_lines(r.notes)
+        for o in r.other_trims] + note_lines(r.notes)
     emit(args, "\n".join(lines), data)
     return 0 if r.success else _fail("trim", r)
 
 
 def _cmd_modes(args) -> int:
     ctx = context_of(args)
-    given = _given_trim(args, ctx)
+    given = given_trim(args, ctx)
     r, case = (given[0], given[1]["case"]) if given else (_trim_for(args, ctx), args.case)
     if not r.success:
         return _fail("modes", r)
@@ -144,7 +144,7 @@ def _cmd_modes(args) -> int:
                      f"damping ratio {m.damping_ratio:.3f}"
                      + (f", halves in {m.time_to_half_s:.3g} s" if m.time_to_half_s else
                         f", doubles in {m.time_to_double_s:.3g} s" if m.time_to_double_s else ""))
-    lines += _note_lines(res.notes)
+    lines += note_lines(res.notes)
     emit(args, "\n".join(lines), data)
     return 0 if res.success else 2
 
@@ -172,7 +172,7 @@ def _cmd_calibrate(args) -> int:
 
 def _levelup_trim(args, ctx):
     """The trim the level-up starts from and its case: ``--trim FILE``, else ``--case`` solved here."""
-    given = _given_trim(args, ctx)
+    given = given_trim(args, ctx)
     if given is not None:
         return given[0], given[1].get("case")
     if args.case == "level":
@@ -237,7 +237,7 @@ def _cmd_levelup(args) -> int:
     emit(args, "\n".join([
         f"level-up ({case} trim) -> {args.out}: replay ends at {rp.altitude[-1]:.2f} m (objective {rp.cost:.4g}); "
         f"optimal re-flown to {v['final_altitude_m']:.3f} m{chosen} (objective {op.cost:.4g}, {op.record.iterations} "
-        f"IPOPT iterations, {op.record.solve_time_s:.1f} s)"] + _note_lines(trim.notes)), data)
+        f"IPOPT iterations, {op.record.solve_time_s:.1f} s)"] + note_lines(trim.notes)), data)
     return 0
 
 
@@ -289,9 +289,9 @@ def _cmd_stabilize(args) -> int:
     scen = override(scenario_of(args), "stabilize", gust_amplitude_mps=args.gust_amplitude,
                     gust_duration_s=args.gust_duration, gust_start_s=args.gust_start)
     ctx = context_of(args, scen)
-    _given_trim(args, ctx)
+    given_trim(args, ctx)
     res = stabilize_6dof_stage(ctx) if ctx.dof == 6 else stabilize_stage(ctx, weights=weights)
-    emit(args, "\n".join([res.summary] + _note_lines(getattr(ctx.start_trim, "notes", ()))), res.data)
+    emit(args, "\n".join([res.summary] + note_lines(getattr(ctx.start_trim, "notes", ()))), res.data)
     if res.exit_code:
         print("ornithopter-ocp stabilize: error: " + (res.value.record.describe() if not res.value.success
                                                        else res.data.get("tracking_source", "")), file=sys.stderr)
@@ -313,7 +313,7 @@ def _stabilize_weights(args) -> LqrWeights | None:
 def _cmd_turn(args) -> int:
     """``ornithopter-ocp turn``: a heading change planned, re-flown and tracked (0: verified, 2: a check failed)."""
     ctx = context_of(args)
-    _given_trim(args, ctx, dof=6)
+    given_trim(args, ctx, dof=6)
     try:
         res = heading_stage(ctx, heading_change_deg=args.heading_change_deg, duration=args.duration_s,
                             track=not args.no_tracking)
@@ -321,7 +321,7 @@ def _cmd_turn(args) -> int:
         raise ValueError(f"--duration-s {args.duration_s:g}; expected at least {exc.fewest} wingbeats "
                          f"({exc.fewest * exc.period_s:g} s: fewer leave fewer command knots than end "
                          "conditions)") from None
-    emit(args, "\n".join([res.summary] + _note_lines(getattr(ctx.start_trim, "notes", ()))), res.data)
+    emit(args, "\n".join([res.summary] + note_lines(getattr(ctx.start_trim, "notes", ()))), res.data)
     if res.exit_code:
         if res.value.success:  # the plan is verified: the tracking missed
             why = "the tracking missed: " + res.data.get("tracking", {}).get("message", "")

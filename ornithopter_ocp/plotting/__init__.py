@@ -15,6 +15,7 @@ from .flight import plot_levelup, plot_trajectory
 from .heading import plot_heading_change
 from .lateral import plot_lateral_flight, plot_lateral_modes, plot_six_dof_gusts, plot_turn_branch
 from .sensitivity import plot_sensitivity
+from .tracking import plot_tracking
 from .trim_modes import (
     plot_branches, plot_exponent_continuation, plot_mode_growth, plot_mode_shapes, plot_multipliers, plot_trim_curve)
 
@@ -22,5 +23,5 @@ __all__ = ["plot_sweep_maps", "plot_phase_curves", "plot_mass_properties", "plot
            "plot_branches", "plot_multipliers", "plot_exponent_continuation", "plot_mode_shapes", "plot_mode_growth",
            "plot_levelup", "plot_stabilize_gain", "plot_stabilize_gust", "plot_stabilize_multipliers",
            "plot_design_map", "plot_sensitivity", "plot_orbit_branch", "plot_boundary", "plot_lateral_modes", "plot_lateral_flight", "plot_turn_branch", "plot_six_dof_gusts",
-           "plot_heading_change",
+           "plot_heading_change", "plot_tracking",
            "save_figure"]

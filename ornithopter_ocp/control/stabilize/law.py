@@ -224,6 +224,20 @@ class Gust:
         wg = np.where((s >= 0) & (s <= 1), 0.5 * self.amplitude * (1.0 - np.cos(2 * np.pi * s)), 0.0)
         return np.zeros_like(t), -wg
 
+    @staticmethod
+    def symbolic_wind_z(t, amplitude, duration, start):
+        """The same 1-cosine vertical wind as a CasADi expression of time and the gust's values [m/s, down +].
+
+        Parameters
+        ----------
+        t : casadi expression
+            Time [s].
+        amplitude, duration, start : casadi expression or float
+            Peak [m/s] (up +), length [s] and onset [s].
+        """
+        s = (t - start) / duration
+        return ca.if_else(ca.logic_and(s >= 0, s <= 1), -0.5 * amplitude * (1.0 - ca.cos(2 * ca.pi * s)), 0.0)
+
     def to_json(self) -> dict:
         """``amplitude_mps`` (up +), ``duration_s``, ``start_s``, the shape."""
         return {"shape": "1-cosine", "direction": "vertical, upward positive", "amplitude_mps": self.amplitude,

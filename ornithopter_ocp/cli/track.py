@@ -1,0 +1,60 @@
+"""``ornithopter-ocp track``: a planned level-up tracked by the time-varying LQR or the predictive controller on
+the scenario's model-error and gust cases (its parser and its handler)."""
+
+from __future__ import annotations
+
+import sys
+
+from ..control.predictive import CONTROLLERS, MpcSettings
+from ..study.stages_track import track_stage
+from .common import context_of, emit
+from .trims import given_trim, note_lines
+
+__all__ = ["add_track_command", "TRACK_HANDLERS"]
+
+_MPC = MpcSettings()
+
+
+def add_track_command(sub, fmt, common, trim_file) -> None:
+    """Add ``track`` to ``sub`` (``common`` and ``trim_file`` add the shared flags)."""
+    tr = sub.add_parser("track", help="a planned level-up tracked under model error and a gust: time-varying LQR or "
+                        "predictive control", formatter_class=fmt,
+                        description="Plan the scenario's level-up from the paper trim (or --trim), then fly it on the "
+                        "nominal vehicle, with the total mass and the body mass centre off and through a gust, under "
+                        "the time-varying LQR (lqr) or the nonlinear model predictive controller (mpc: a real-time "
+                        "iteration per update, structured QP by HPIPM, the servo's travel and rate as constraints). "
+                        "Both use the nominal model; the plant is flown independently.")
+    common(tr, scenario=True, json_flag=True, required_out=False)
+    trim_file(tr)
+    tr.add_argument("--controller", choices=list(CONTROLLERS), default="mpc",
+                    help="lqr: the time-varying LQR about the plan; mpc: receding-horizon predictive control")
+    tr.add_argument("--target-altitude", type=float, default=None, help="final altitude [m] (default: the trim's "
+                    "altitude plus the scenario's climb)")
+    tr.add_argument("--duration", type=float, default=None, help="[s], whole wingbeats (default: scenario)")
+    tr.add_argument("--updates-per-beat", type=int, default=_MPC.updates_per_beat,
+                    help="mpc: control updates (and horizon intervals) per wingbeat, a divisor of 64")
+    tr.add_argument("--horizon-beats", type=int, default=_MPC.horizon_beats, help="mpc: wingbeats ahead")
+    tr.add_argument("--substeps", type=int, default=_MPC.substeps, help="mpc: RK4 steps of its model per interval")
+    tr.add_argument("--sqp-iterations", type=int, default=_MPC.iterations,
+                    help="mpc: SQP steps per update (1: the real-time iteration)")
+    tr.add_argument("--max-commanded-rate", type=float, default=_MPC.max_commanded_rate,
+                    help="mpc: a cost on the rate asked of the tail servo, |u - s| / tau, with this Bryson deviation "
+                         "[rad/s] (default: none, the tracking LQR's cost alone; the rate limit is a constraint)")
+
+
+def _cmd_track(args) -> int:
+    """``ornithopter-ocp track`` (0: every check passed, 2: a check failed)."""
+    settings = MpcSettings(updates_per_beat=args.updates_per_beat, horizon_beats=args.horizon_beats,
+                           substeps=args.substeps, iterations=args.sqp_iterations,
+                           max_commanded_rate=args.max_commanded_rate)  # checked before the trim
+    ctx = context_of(args)
+    given_trim(args, ctx)
+    res = track_stage(ctx, controller=args.controller, settings=settings, target_altitude=args.target_altitude,
+                      duration=args.duration)
+    emit(args, "\n".join([res.summary] + note_lines(getattr(ctx.start_trim, "notes", ()))), res.data)
+    if res.exit_code:
+        print("ornithopter-ocp track: error: " + res.value.record.describe(), file=sys.stderr)
+    return res.exit_code
+
+
+TRACK_HANDLERS = {"track": _cmd_track}

@@ -1,0 +1,219 @@
+"""Nonlinear model predictive control of the tail: a receding-horizon optimal-control problem re-solved at
+every control update, as a real-time iteration (one Gauss-Newton SQP step per update, as acados does).
+
+At each update the horizon's ``N`` intervals are linearised about the previous solution shifted by one interval
+(exact derivatives of the RK4 map, :mod:`~ornithopter_ocp.control.predictive.prediction`), and the structured QP
+(:mod:`~ornithopter_ocp.control.predictive.qp`, HPIPM) with the measured state as its start gives the new
+trajectory; its first command is applied, held over the interval. ``iterations > 1`` takes more SQP steps per
+update (a converged solve when enough). The cost is the tracking LQR's, so the controller is the same optimal
+feedback where no constraint is active: the Bryson weights on the fed-back states and the altitude error's
+integral, the command's deviation from the plan, and the time-varying LQR's cost-to-go ``P(t_N)`` at the end of
+the horizon (:mod:`~ornithopter_ocp.control.stabilize.tracking_riccati`). What it adds are the constraints,
+which the LQR can only clip: the servo's travel, and its rate ``|u - s| / tau <= rate_limit`` (the servo's own
+model, :mod:`~ornithopter_ocp.vehicle.servo`), and the nonlinear prediction.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .prediction import horizon_function
+from .qp import HorizonQp, QpFailure
+
+__all__ = ["MpcSettings", "PredictiveController"]
+
+
+@dataclass(frozen=True)
+class MpcSettings:
+    """The predictive controller's discretisation and iterations.
+
+    Attributes
+    ----------
+    updates_per_beat : int
+        Control updates (and horizon intervals) per wingbeat.
+    horizon_beats : int
+        Wingbeats ahead.
+    substeps : int
+        RK4 steps of the controller's model per interval.
+    iterations : int
+        SQP steps per update (1: the real-time iteration).
+    max_commanded_rate : float or None
+        Bryson weight of the rate asked of the servo, ``(u - s) / tau`` [rad/s] (None: no such cost, the tracking
+        LQR's cost alone).
+
+    Examples
+    --------
+    >>> from ornithopter_ocp.control.predictive.controller import MpcSettings
+    >>> MpcSettings().intervals                             # 8 updates per wingbeat, two wingbeats ahead
+    16
+    """
+
+    updates_per_beat: int = 8
+    horizon_beats: int = 2
+    substeps: int = 4
+    iterations: int = 1
+    max_commanded_rate: float | None = None
+
+    def __post_init__(self) -> None:
+        r = self.max_commanded_rate
+        if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0):
+            raise ValueError(f"MpcSettings.max_commanded_rate = {r!r}; expected a rate > 0 [rad/s] or None")
+        for name, low in (("updates_per_beat", 2), ("horizon_beats", 1), ("substeps", 1), ("iterations", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ValueError(f"MpcSettings.{name} = {v!r}; expected an integer >= {low}")
+
+    @property
+    def intervals(self) -> int:
+        """Intervals of the horizon."""
+        return self.updates_per_beat * self.horizon_beats
+
+    def to_json(self) -> dict:
+        """The settings, and the method in words."""
+        return {"updates_per_beat": self.updates_per_beat, "horizon_beats": self.horizon_beats,
+                "intervals": self.intervals, "substeps": self.substeps, "sqp_iterations_per_update": self.iterations,
+                "max_commanded_rate_rad_s": self.max_commanded_rate,
+                "method": ("real-time iteration: one Gauss-Newton SQP step per update" if self.iterations == 1 else
+                           f"{self.iterations} Gauss-Newton SQP steps per update") +
+                ", structured QP by HPIPM, warm-started from the shifted solution"}
+
+
+class PredictiveController:
+    """The receding-horizon tail controller about a reference flight.
+
+    Parameters
+    ----------
+    model : Model
+        The controller's (nominal) model, with servos.
+    p : array_like
+        Its parameters.
+    riccati : TrackingRiccati
+        The reference flight and the cost (weights ``Q``, ``R``, cost-to-go ``P``) on its grid; it must cover the
+        flight plus the horizon.
+    servo : Servo
+        The tail servo (travel and rate limit).
+    settings : MpcSettings
+        Discretisation and iterations.
+
+    Examples
+    --------
+    >>> import math
+    >>> import ornithopter_ocp as oo
+    >>> from ornithopter_ocp.control.predictive.setup import predictive_setup
+    >>> model = oo.build_model(oo.load_vehicle())          # the shipped Cybird-P1 vehicle
+    >>> trim = oo.trim(model, tail_pitch=math.radians(9.6), altitude=10.5, guess_speed=8.0)
+    >>> setup = predictive_setup(model, trim, target_altitude=11.0, duration=5.0)
+    >>> ctrl = setup.controller()
+    >>> u = ctrl.update(0, setup.start_state())            # the first tail command [rad]
+    """
+
+    def __init__(self, model, p, riccati, servo, settings: MpcSettings) -> None:
+        d = model.description
+        self.model, self.p, self.ric, self.servo, self.s = model, np.asarray(p, float), riccati, servo, settings
+        self.nx = model.nx + 1
+        self.T = float(model.period_of(self.p))
+        self.dt = self.T / settings.updates_per_beat
+        half = float(riccati.t[1] - riccati.t[0])
+        stride = self.dt / half
+        if abs(stride - round(stride)) > 1e-9:
+            raise ValueError(f"the reference grid ({half:g} s) does not divide the control interval ({self.dt:g} s); "
+                             "expected steps_per_period a multiple of updates_per_beat")
+        self.stride = int(round(stride))
+        N = settings.intervals
+        self.F = horizon_function(model, dt=self.dt, substeps=settings.substeps, intervals=N)
+        self.servo_row = d.index("states", "tail_pitch_servo")
+        self.iz = d.index("states", "z_E")
+        self.qp = HorizonQp(nx=self.nx, intervals=N, servo_row=self.servo_row)
+        S = np.zeros((len(riccati.names), self.nx))
+        for i, name in enumerate(riccati.names):
+            S[i, self.nx - 1 if name.startswith("int_") else d.index("states", name)] = 1.0
+        self.S = S
+        self.W = S.T @ riccati.Q @ S
+        self.R = float(np.asarray(riccati.R).ravel()[0])
+        mr = settings.max_commanded_rate  # Bryson: (u - s) / tau at its largest acceptable value costs as much as
+        self.rate_weight = 0.0 if mr is None else 1.0 / (mr * servo.time_constant) ** 2  # a unit error
+        self.last_nodes = (riccati.t.size - 1) // self.stride
+        self.xbar = self.ubar = None
+        self.times: list[float] = []
+        self.failures = 0
+
+    def _refs(self, k: int):
+        """Reference states (N + 1, nx), commands (N,), terminal weight and z_ref (2, N) from update k."""
+        N = self.s.intervals
+        if k + N > self.last_nodes:
+            raise ValueError(f"update {k}: the reference ends at update {self.last_nodes}; expected it to cover the "
+                             f"flight and the horizon ({N} intervals)")
+        idx = (k + np.arange(N + 1)) * self.stride
+        r = np.zeros((N + 1, self.nx))
+        r[:, :-1] = self.ric.X[idx]
+        z = r[:, self.iz]
+        PN = self.S.T @ self.ric.P[idx[-1]] @ self.S
+        return r, self.ric.tail_pitch[idx[:-1]], PN, np.vstack([z[:-1], z[1:]])
+
+    def start(self, x0) -> None:
+        """Initialise the trajectory guess at the reference from update 0, its start at ``x0``.
+
+        Parameters
+        ----------
+        x0 : array_like (nx,)
+            The state (with the integral) at t = 0.
+        """
+        r, v, _, _ = self._refs(0)
+        self.xbar, self.ubar = r.copy(), v.copy()
+        self.xbar[0] = np.asarray(x0, float)
+
+    def update(self, k: int, x) -> float:
+        """The command to hold over update ``k`` (from t = k dt) given the measured state ``x``.
+
+        Parameters
+        ----------
+        k : int
+            The update's index.
+        x : array_like (nx,)
+            The measured state, the altitude error's integral last.
+
+        Returns
+        -------
+        float
+            The tail command [rad].
+        """
+        tic = time.perf_counter()
+        x = np.asarray(x, float)
+        if self.xbar is None:
+            self.start(x)
+        r, v, PN, zr = self._refs(k)
+        N = self.s.intervals
+        t0 = (k + np.arange(N)) * self.dt
+        for _ in range(self.s.iterations):
+            xn, A, B = self.F(self.xbar[:-1].T, self.ubar[None, :], t0, zr, self.p)
+            xn = np.asarray(xn, float).T
+            A = np.asarray(A, float).reshape(self.nx, N, self.nx).transpose(1, 0, 2)
+            B = np.asarray(B, float).T[:, :, None]
+            c = xn - np.einsum("kij,kj->ki", A, self.xbar[:-1]) - B[:, :, 0] * self.ubar[:, None]
+            try:
+                X, U = self.qp.solve(x0=x, A=A, B=B, c=c, W=np.broadcast_to(self.W, (N,) + self.W.shape), R=self.R,
+                                     PN=PN, r=r, v=v, dt=self.dt, u_bounds=(self.servo.lower, self.servo.upper),
+                                     e_max=self.servo.linear_error, rate_weight=self.rate_weight)
+            except QpFailure:
+                self.failures += 1  # keep the shifted plan: its first command is still admissible
+                break
+            self.xbar, self.ubar = X, U
+        e = self.servo.linear_error  # a kept plan still asks no more than the servo's rate of the measured deflection
+        s = x[self.servo_row]
+        u0 = float(np.clip(self.ubar[0], max(self.servo.lower, s - e), min(self.servo.upper, s + e)))
+        self.xbar = np.vstack([self.xbar[1:], self.xbar[-1:]])  # shifted: the next update's guess
+        self.ubar = np.append(self.ubar[1:], self.ubar[-1])
+        self.times.append(time.perf_counter() - tic)
+        return u0
+
+    def solve_time_summary(self) -> dict:
+        """Median, 95th percentile and largest update time [s] (linearisation, QP and shift)."""
+        t = np.asarray(self.times, float)
+        if t.size == 0:
+            return {"median": math.nan, "p95": math.nan, "max": math.nan, "updates": 0}
+        return {"median": float(np.median(t)), "p95": float(np.percentile(t, 95)), "max": float(t.max()),
+                "updates": int(t.size)}
