@@ -45,6 +45,8 @@ try:  # restored whatever happens to the imports below (about a second)
     from .analysis.modes import floquet
     from .analysis.simulate import SimulationResult, simulate, simulate_cvodes
     from .analysis.trim import TRIM_MESH, TrimError, TrimProblem, TrimResult, TrimWarning, trim
+    from .control.predictive import (
+        ControllerTracking, MpcSettings, PredictiveController, PredictiveSetup, predictive_setup, track_controller)
     from .control.planner.planner import PlanError, Planner, PlannerSettings, PlanResult, plan_altitude_change
     from .control.stabilize.closed_loop import ClosedLoopFloquet, closed_loop_floquet
     from .control.stabilize.law import FeedbackLaw, Flight, Gust, fly
@@ -133,6 +135,12 @@ __all__ = [
     "stabilize",
     "track_plan",
     "tracking_law",
+    "ControllerTracking",
+    "MpcSettings",
+    "PredictiveController",
+    "PredictiveSetup",
+    "predictive_setup",
+    "track_controller",
     "DesignOptError",
     "DesignOptResult",
     "optimize_design",

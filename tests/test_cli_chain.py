@@ -1,5 +1,5 @@
-"""Commands chain through the trim file of ``trim --json --out``: ``modes``, ``levelup``, ``stabilize`` and ``turn``
-with ``--trim FILE`` start from that trim (no trim solved again) and give the answer they give without it; a file
+"""Commands chain through the trim file of ``trim --json --out``: ``modes``, ``levelup``, ``stabilize``, ``turn`` and
+``track`` with ``--trim FILE`` start from that trim (no trim solved again) and give the answer they give without it; a file
 of another vehicle, other degrees of freedom, a damaged or an unverified one is refused."""
 
 import json
@@ -11,7 +11,7 @@ from ornithopter_ocp.analysis.scenario import load_scenario
 from ornithopter_ocp.analysis.trim import TrimProblem
 from ornithopter_ocp.cli import trims as cli_trims
 from ornithopter_ocp.cli.main import main
-from ornithopter_ocp.study import stages_control, stages_heading
+from ornithopter_ocp.study import stages_control, stages_heading, stages_track
 from ornithopter_ocp.study.trim_file import trim_file_checksum
 from ornithopter_ocp.vehicle.file import default_config_path
 
@@ -208,3 +208,35 @@ def test_chained_command_gives_the_same_answer(command, trim_file, tmp_path, cap
                                                                          rel=1e-9)
         assert direct["gust"]["max_tail_deviation_rad"] == pytest.approx(chained["gust"]["max_tail_deviation_rad"],
                                                                          rel=1e-6)
+
+
+def test_track_starts_from_the_trim_file_and_refuses_bad_settings(trim_file, tmp_path, monkeypatch, cold_trims,
+                                                                   capsys):
+    seen = {}
+
+    def setup(model, trim, **kw):
+        seen.update(kw, trim=trim)
+        raise Stop
+
+    monkeypatch.setattr(stages_track, "predictive_setup", setup)
+    with pytest.raises(Stop):
+        main(["track", "--out", str(tmp_path), "--trim", str(trim_file), "--duration", "2.5", "--horizon-beats", "3"])
+    assert not cold_trims and seen["duration"] == 2.5 and seen["settings"].horizon_beats == 3
+    d = json.loads(trim_file.read_text())
+    assert np.allclose(seen["trim"].x0, d["x0"])
+    assert main(["track", "--out", str(tmp_path), "--updates-per-beat", "5"]) == 2
+    assert "--updates-per-beat 5; expected a divisor of 64" in capsys.readouterr().err
+    assert main(["track", "--out", str(tmp_path), "--sqp-iterations", "0"]) == 2
+    assert "iterations = 0" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_track_mpc_from_the_command_line(trim_file, tmp_path, capsys):
+    """The predictive controller from the command line: the issue's JSON keys, every check passed."""
+    assert main(["track", "--controller", "mpc", "--json", "--out", str(tmp_path), "--trim", str(trim_file),
+                 "--duration", "2.5", "--target-altitude", "10.7"]) == 0
+    d = _json(capsys)
+    assert d["controller"] == "mpc" and set(d["solve_time_s"]) == {"median", "p95", "max"}
+    assert d["rate_limit_rad_s"] > 0 and len(d["cases"]) == 6 and d["qp_failures"] == 0
+    assert all(c["max_tail_rate_rad_s"] <= d["rate_limit_rad_s"] for c in d["cases"])
+    assert (tmp_path / "track_mpc.json").exists() and (tmp_path / "track_mpc.png").exists()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 
 from ..control.predictive import CONTROLLERS, MpcSettings
+from ..control.predictive.setup import STEPS_PER_PERIOD
 from ..study.stages_track import track_stage
 from .common import context_of, emit
 from .trims import given_trim, note_lines
@@ -47,6 +48,9 @@ def _cmd_track(args) -> int:
     settings = MpcSettings(updates_per_beat=args.updates_per_beat, horizon_beats=args.horizon_beats,
                            substeps=args.substeps, iterations=args.sqp_iterations,
                            max_commanded_rate=args.max_commanded_rate)  # checked before the trim
+    if STEPS_PER_PERIOD % settings.updates_per_beat:
+        raise ValueError(f"--updates-per-beat {settings.updates_per_beat}; expected a divisor of {STEPS_PER_PERIOD} "
+                         "(the reference's RK4 steps per wingbeat)")
     ctx = context_of(args)
     given_trim(args, ctx)
     res = track_stage(ctx, controller=args.controller, settings=settings, target_altitude=args.target_altitude,

@@ -29,7 +29,7 @@ def plot_tracking(result, ax=None):
     """
     d = _data(result)
     if ax is None:
-        fig, ax = plt.subplots(2, 1, figsize=(7.6, 6.4), sharex=True)
+        fig, ax = plt().subplots(2, 1, figsize=(7.6, 6.4), sharex=True)
     else:
         fig = ax[0].figure
     tau = None
@@ -40,7 +40,7 @@ def plot_tracking(result, ax=None):
         rate = np.abs(np.asarray(f["tail_command_rad"], float) - np.asarray(f["tail_deflection_rad"], float))
         tau = d.get("servo_time_constant_s", tau)
         if tau:
-            ax[1].plot(t, rate / tau, lw=0.7, label=f["case"])
+            ax[1].plot(t, rate / tau, lw=0.7)  # the colours of the panel above
     ax[0].axhline(0.0, color="0.6", lw=0.7)
     ax[0].set_ylabel("altitude - plan [m]")
     name = {"lqr": "time-varying LQR", "mpc": "predictive control"}.get(d.get("controller"), d.get("controller"))
@@ -51,6 +51,7 @@ def plot_tracking(result, ax=None):
     ax[0].grid(alpha=0.3)
     ax[1].axhline(d["rate_limit_rad_s"], color="k", ls="--", lw=1.0, label="servo rate limit")
     ax[1].set_ylabel("tail rate asked |u - s| / tau [rad/s]")
+    ax[1].set_title("the rate each case asks of the tail servo (colours as above)", fontsize=9)
     ax[1].set_xlabel("time [s]")
     ax[1].set_yscale("symlog", linthresh=0.1)
     ax[1].legend(fontsize=8)
