@@ -20,6 +20,7 @@ nav:
       - A measured polar: how-to/polar.md
       - A design study on a Dask cluster: how-to/dask.md
       - A turn: how-to/turn.md
+      - Predictive control: how-to/predictive.md
       - A bifurcation diagram: how-to/bifurcation.md
   - Examples: examples.md
   - The model:

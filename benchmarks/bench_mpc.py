@@ -11,8 +11,9 @@ Printed, with MET / MISSED (the issue's targets):
   (one wingbeat), 95th percentile < 0.25 s; with the LQR's (a table lookup per update) beside it;
 * per case, the final altitude error no worse than the LQR's (to the plan's own re-flight accuracy, 1 mm);
 * the largest tail rate commanded, ``|u - s| / tau``, within the servo's rate limit;
-* the real-time iteration (one SQP step per update) against three SQP steps per update on two cases: time and
-  final error (what the extra iterations buy).
+* on the two hardest cases (mass +10 %, mass centre +5 mm), the variants: three SQP steps per update (what the
+  extra iterations buy), and the Jacobians taken at each iterate instead of along the plan (the full Gauss-Newton
+  real-time iteration).
 
 Run: ``python benchmarks/bench_mpc.py [--duration 20] [--target 14.7]`` (about 10 min on 2 cores); writes
 ``benchmarks/results/bench_mpc.json``.
@@ -60,10 +61,13 @@ def main() -> int:
     mpc, t_mpc = timed(lambda: track_controller(setup, "mpc", cases=cases))
     rows_l, rows_m = _table("time-varying LQR", lqr), _table("predictive (RTI)", mpc)
     print(f"wall: LQR flights {t_lqr:.1f} s, predictive flights {t_mpc:.1f} s")
-    sqp_setup = predictive_setup(model, trim, target_altitude=args.target, duration=args.duration,
-                                 schedule=setup.schedule, settings=MpcSettings(iterations=3))
-    sqp = track_controller(sqp_setup, "mpc", cases=cases[1:2] + cases[-1:])
-    rows_s = _table("predictive (3 SQP steps per update)", sqp)
+    variants = {}
+    for key, label, s in (("mpc_3_sqp_steps", "3 SQP steps per update", MpcSettings(iterations=3)),
+                          ("mpc_jacobians_at_iterate", "Jacobians at the iterate", MpcSettings(jacobians="iterate"))):
+        vs = predictive_setup(model, trim, target_altitude=args.target, duration=args.duration,
+                              schedule=setup.schedule, settings=s)
+        variants[key] = track_controller(vs, "mpc", cases=(cases[1], cases[3]))
+        _table(f"predictive ({label})", variants[key])
     st = mpc.solve_time_s
     targets = [target_line("predictive update time, median", st["median"], 0.125, " s"),
                target_line("predictive update time, 95th percentile", st["p95"], 0.25, " s")]
@@ -76,8 +80,8 @@ def main() -> int:
     write_results("bench_mpc", {"machine": m, "duration_s": setup.duration, "target_altitude_m": args.target,
                                 "setup_s": t_setup, "settings": setup.settings.to_json(),
                                 "lqr": {**lqr.to_json(), "wall_s": t_lqr}, "mpc": {**mpc.to_json(), "wall_s": t_mpc},
-                                "mpc_3_sqp_steps": sqp.to_json(), "targets": targets,
-                                "rows": {"lqr": rows_l, "mpc": rows_m, "mpc_3_sqp_steps": rows_s}})
+                                **{k: v.to_json() for k, v in variants.items()}, "targets": targets,
+                                "rows": {"lqr": rows_l, "mpc": rows_m, **{k: v.rows() for k, v in variants.items()}}})
     return 0 if all(t["met"] for t in targets) else 1
 
 

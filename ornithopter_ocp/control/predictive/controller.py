@@ -21,10 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .prediction import horizon_function
+from .prediction import horizon_function, interval_function, interval_value_function
 from .qp import HorizonQp, QpFailure
 
-__all__ = ["MpcSettings", "PredictiveController"]
+__all__ = ["MpcSettings", "PredictiveController", "JACOBIANS"]
+
+#: where the QP's dynamics are linearised: along the planned flight (frozen, the map's value at the iterate), or
+#: at the iterate itself (the full Gauss-Newton step)
+JACOBIANS = ("plan", "iterate")
 
 
 @dataclass(frozen=True)
@@ -44,6 +48,10 @@ class MpcSettings:
     max_commanded_rate : float or None
         Bryson weight of the rate asked of the servo, ``(u - s) / tau`` [rad/s] (None: no such cost, the tracking
         LQR's cost alone).
+    jacobians : {"plan", "iterate"}
+        The dynamics' Jacobians in the QP: along the planned flight (computed once; the nonlinear map is
+        evaluated at the iterate, so the iterations still converge to the nonlinear problem's solution, a
+        multi-level iteration with frozen sensitivities), or at the iterate (the full Gauss-Newton step).
 
     Examples
     --------
@@ -57,8 +65,11 @@ class MpcSettings:
     substeps: int = 4
     iterations: int = 1
     max_commanded_rate: float | None = None
+    jacobians: str = "plan"
 
     def __post_init__(self) -> None:
+        if self.jacobians not in JACOBIANS:
+            raise ValueError(f"MpcSettings.jacobians = {self.jacobians!r}; expected one of {list(JACOBIANS)}")
         r = self.max_commanded_rate
         if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0):
             raise ValueError(f"MpcSettings.max_commanded_rate = {r!r}; expected a rate > 0 [rad/s] or None")
@@ -76,7 +87,7 @@ class MpcSettings:
         """The settings, and the method in words."""
         return {"updates_per_beat": self.updates_per_beat, "horizon_beats": self.horizon_beats,
                 "intervals": self.intervals, "substeps": self.substeps, "sqp_iterations_per_update": self.iterations,
-                "max_commanded_rate_rad_s": self.max_commanded_rate,
+                "max_commanded_rate_rad_s": self.max_commanded_rate, "jacobians": self.jacobians,
                 "method": ("real-time iteration: one Gauss-Newton SQP step per update" if self.iterations == 1 else
                            f"{self.iterations} Gauss-Newton SQP steps per update") +
                 ", structured QP by HPIPM, warm-started from the shifted solution"}
@@ -111,7 +122,7 @@ class PredictiveController:
     >>> u = ctrl.update(0, setup.start_state())            # the first tail command [rad]
     """
 
-    def __init__(self, model, p, riccati, servo, settings: MpcSettings) -> None:
+    def __init__(self, model, p, riccati, servo, settings: MpcSettings, tail_range=None) -> None:
         d = model.description
         self.model, self.p, self.ric, self.servo, self.s = model, np.asarray(p, float), riccati, servo, settings
         self.nx = model.nx + 1
@@ -125,6 +136,8 @@ class PredictiveController:
         self.stride = int(round(stride))
         N = settings.intervals
         self.F = horizon_function(model, dt=self.dt, substeps=settings.substeps, intervals=N)
+        self.values = interval_value_function(model, dt=self.dt, substeps=settings.substeps, intervals=N)
+        self._plan_jac = None
         self.servo_row = d.index("states", "tail_pitch_servo")
         self.iz = d.index("states", "z_E")
         self.qp = HorizonQp(nx=self.nx, intervals=N, servo_row=self.servo_row)
@@ -137,6 +150,8 @@ class PredictiveController:
         mr = settings.max_commanded_rate  # Bryson: (u - s) / tau at its largest acceptable value costs as much as
         self.rate_weight = 0.0 if mr is None else 1.0 / (mr * servo.time_constant) ** 2  # a unit error
         self.last_nodes = (riccati.t.size - 1) // self.stride
+        lo, hi = (servo.lower, servo.upper) if tail_range is None else tail_range
+        self.u_bounds = (max(lo, servo.lower), min(hi, servo.upper))
         self.xbar = self.ubar = None
         self.times: list[float] = []
         self.failures = 0
@@ -153,6 +168,33 @@ class PredictiveController:
         z = r[:, self.iz]
         PN = self.S.T @ self.ric.P[idx[-1]] @ self.S
         return r, self.ric.tail_pitch[idx[:-1]], PN, np.vstack([z[:-1], z[1:]])
+
+    def _plan_jacobians(self):
+        """The interval maps' Jacobians along the planned flight, at every update of the reference (once)."""
+        if self._plan_jac is None:
+            K = self.last_nodes
+            idx = np.arange(K) * self.stride
+            X = np.zeros((K, self.nx))
+            X[:, :-1] = self.ric.X[idx]
+            z = self.ric.X[np.arange(K + 1) * self.stride, self.iz]
+            F = interval_function(self.model, dt=self.dt, substeps=self.s.substeps).map("mpc_plan", "thread", K,
+                                                                                          [4], [])
+            _, A, B = F(X.T, self.ric.tail_pitch[idx][None, :], np.arange(K) * self.dt, np.vstack([z[:-1], z[1:]]),
+                        self.p)
+            self._plan_jac = (np.asarray(A, float).reshape(self.nx, K, self.nx).transpose(1, 0, 2),
+                              np.asarray(B, float).T[:, :, None])
+        return self._plan_jac
+
+    def _linearised(self, k: int, t0, zr):
+        """The horizon's maps at the current iterate and their Jacobians (at the iterate, or along the plan)."""
+        N = self.s.intervals
+        if self.s.jacobians == "plan":
+            xn = np.asarray(self.values(self.xbar[:-1].T, self.ubar[None, :], t0, zr, self.p), float).T
+            A, B = self._plan_jacobians()
+            return xn, A[k:k + N], B[k:k + N]
+        xn, A, B = self.F(self.xbar[:-1].T, self.ubar[None, :], t0, zr, self.p)
+        return (np.asarray(xn, float).T, np.asarray(A, float).reshape(self.nx, N, self.nx).transpose(1, 0, 2),
+                np.asarray(B, float).T[:, :, None])
 
     def start(self, x0) -> None:
         """Initialise the trajectory guess at the reference from update 0, its start at ``x0``.
@@ -189,14 +231,11 @@ class PredictiveController:
         N = self.s.intervals
         t0 = (k + np.arange(N)) * self.dt
         for _ in range(self.s.iterations):
-            xn, A, B = self.F(self.xbar[:-1].T, self.ubar[None, :], t0, zr, self.p)
-            xn = np.asarray(xn, float).T
-            A = np.asarray(A, float).reshape(self.nx, N, self.nx).transpose(1, 0, 2)
-            B = np.asarray(B, float).T[:, :, None]
+            xn, A, B = self._linearised(k, t0, zr)
             c = xn - np.einsum("kij,kj->ki", A, self.xbar[:-1]) - B[:, :, 0] * self.ubar[:, None]
             try:
                 X, U = self.qp.solve(x0=x, A=A, B=B, c=c, W=np.broadcast_to(self.W, (N,) + self.W.shape), R=self.R,
-                                     PN=PN, r=r, v=v, dt=self.dt, u_bounds=(self.servo.lower, self.servo.upper),
+                                     PN=PN, r=r, v=v, dt=self.dt, u_bounds=self.u_bounds,
                                      e_max=self.servo.linear_error, rate_weight=self.rate_weight)
             except QpFailure:
                 self.failures += 1  # keep the shifted plan: its first command is still admissible
@@ -204,7 +243,7 @@ class PredictiveController:
             self.xbar, self.ubar = X, U
         e = self.servo.linear_error  # a kept plan still asks no more than the servo's rate of the measured deflection
         s = x[self.servo_row]
-        u0 = float(np.clip(self.ubar[0], max(self.servo.lower, s - e), min(self.servo.upper, s + e)))
+        u0 = float(np.clip(self.ubar[0], max(self.u_bounds[0], s - e), min(self.u_bounds[1], s + e)))
         self.xbar = np.vstack([self.xbar[1:], self.xbar[-1:]])  # shifted: the next update's guess
         self.ubar = np.append(self.ubar[1:], self.ubar[-1])
         self.times.append(time.perf_counter() - tic)

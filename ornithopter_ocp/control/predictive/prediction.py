@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-__all__ = ["interval_function", "horizon_function"]
+__all__ = ["interval_function", "horizon_function", "interval_value_function"]
 
 
 def _stage(jac, t, xa, u_full, p, iz: int, zref):
@@ -137,3 +137,67 @@ def horizon_function(model, *, dt: float, substeps: int, intervals: int, control
         model.cache[key] = interval_function(model, dt=dt, substeps=substeps, control=control).map(
             "mpc_horizon", "thread", int(intervals), [4], [])
     return model.cache[key]
+
+
+def interval_value_function(model, *, dt: float, substeps: int, intervals: int,
+                            control: str = "tail_pitch") -> ca.Function:
+    """``mpc_values(x, u, t0, zr, p) -> x_next``: :func:`interval_function`'s map without its derivatives (the
+    compiled ``flow`` only), mapped over ``intervals`` intervals on two threads.
+
+    Parameters
+    ----------
+    model : Model
+        The controller's model.
+    dt : float
+        Interval [s].
+    substeps : int
+        RK4 steps per interval.
+    intervals : int
+        Intervals mapped.
+    control : str
+        The commanded control.
+
+    Returns
+    -------
+    ca.Function
+        Inputs as :func:`horizon_function`'s; output ``x_next`` (nx + 1, intervals).
+
+    Examples
+    --------
+    >>> import ornithopter_ocp as oo
+    >>> from ornithopter_ocp.vehicle.actuated import with_servos
+    >>> from ornithopter_ocp.control.predictive.prediction import interval_value_function
+    >>> model = with_servos(oo.build_model(oo.load_vehicle()))
+    >>> F = interval_value_function(model, dt=0.125 / 8, substeps=4, intervals=16)
+    >>> F.name_out()
+    ['x_next']
+    """
+    key = ("mpc_values", float(dt), int(substeps), int(intervals), control)
+    if key in model.cache:
+        return model.cache[key]
+    d = model.description
+    nx, nu = model.nx, len(d.controls)
+    comp = model.compiled_flow()
+    flow = comp.function
+    sym = ca.MX.sym if comp.compiled else ca.SX.sym
+    iz, ic = d.index("states", "z_E"), d.index("controls", control)
+    x0, u, t0, zr, p = sym("x", nx + 1), sym("u"), sym("t0"), sym("zr", 2), sym("p", len(d.params))
+    u_full = ca.vertcat(*[u if i == ic else 0 for i in range(nu)])
+
+    def f(t, xa, zref):
+        return ca.vertcat(flow(t, xa[:nx], u_full, p)[0], xa[iz] - zref)
+
+    h = dt / substeps
+    x = x0
+    for j in range(substeps):
+        ts = t0 + j * h
+        zs = [zr[0] + (zr[1] - zr[0]) * (j * h + c * h) / dt for c in (0.0, 0.5, 1.0)]
+        k1 = f(ts, x, zs[0])
+        k2 = f(ts + h / 2, x + h / 2 * k1, zs[1])
+        k3 = f(ts + h / 2, x + h / 2 * k2, zs[1])
+        k4 = f(ts + h, x + h * k3, zs[2])
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    one = ca.Function("mpc_value", [x0, u, t0, zr, p], [x], ["x", "u", "t0", "zr", "p"], ["x_next"])
+    fn = one.map("mpc_values", "thread", int(intervals), [4], [])
+    model.cache[key] = fn
+    return fn

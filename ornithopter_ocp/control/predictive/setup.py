@@ -81,7 +81,8 @@ class PredictiveSetup:
 
     def controller(self) -> PredictiveController:
         """A fresh predictive controller on the nominal model."""
-        return PredictiveController(self.model, self.trim.p, self.riccati, self.servo, self.settings)
+        return PredictiveController(self.model, self.trim.p, self.riccati, self.servo, self.settings,
+                                    tail_range=(self.terminal.tail_lower, self.terminal.tail_upper))
 
     def start_state(self) -> np.ndarray:
         """The trim's start with the altitude error's integral (zero) appended."""
