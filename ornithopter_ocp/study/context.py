@@ -3,7 +3,7 @@
 A stage is a function ``stage(ctx) -> StageResult``: it reads the scenario and the vehicle from the
 :class:`StudyContext`, takes upstream results from ``ctx.value(name)`` (computed in this run, or reloaded
 from their verified files when the stage was up to date), computes with the library, writes its files
-through :meth:`StudyContext.write_json` / :meth:`StudyContext.save_figure` and returns the library result
+through :meth:`StudyContext.write_json` / :meth:`StudyContext.write_csv` / :meth:`StudyContext.save_figure` and returns the library result
 it produced, so that the next stage receives it instead of recomputing it.
 """
 
@@ -17,7 +17,7 @@ from typing import Any, Callable
 from ..analysis.scenario import Scenario
 from ..plotting import save_figure
 from ..vehicle.dynamics import build_model
-from .io import RunLog, file_sha256, write_stable_json
+from .io import RunLog, file_sha256, write_stable_csv, write_stable_json
 
 __all__ = ["StudyContext", "StageResult", "Stage"]
 
@@ -126,6 +126,23 @@ class StudyContext:
     def write_json(self, name: str, data: dict) -> str:
         """Write ``out/name`` deterministically (wall times to the run log); returns its SHA-256."""
         digest = write_stable_json(self.out / name, data, self.log)
+        self.files[name] = digest
+        return digest
+
+    def write_csv(self, name: str, header, rows) -> str:
+        """Write the table ``out/name`` deterministically (its numbers to their reproducible digits); returns its
+        SHA-256.
+
+        Parameters
+        ----------
+        name : str
+            The file's name.
+        header : sequence of str
+            The column names.
+        rows : iterable of sequences
+            The rows.
+        """
+        digest = write_stable_csv(self.out / name, header, rows)
         self.files[name] = digest
         return digest
 

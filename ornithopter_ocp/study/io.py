@@ -2,21 +2,28 @@
 
 Result files that the repository tracks must not change when nothing but the machine's speed changed:
 every key that holds a wall time or a machine path (:data:`VOLATILE`) is moved out of a JSON result into
-the run log (``run_log.json``, not tracked) before the file is written. Each written file's SHA-256 is
-returned, for the manifest that later runs check before trusting a file.
+the run log (``run_log.json``, not tracked) before the file is written, and every number is written to the digits
+that a rerun reproduces (:mod:`~ornithopter_ocp.study.digits`: the last-digit noise of another machine or process
+layout does not show). Each written file's SHA-256, of the bytes written, is returned, for the manifest that later
+runs check before trusting a file.
 """
 
 from __future__ import annotations
 
+import csv
 import hashlib
+import io
 import json
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable, Sequence
+
+import numpy as np
 
 from ..core.io import atomic_write_bytes, to_jsonable
+from .digits import round_for_file, round_value
 
-__all__ = ["VOLATILE", "stable_json", "write_stable_json", "file_sha256", "RunLog"]
+__all__ = ["VOLATILE", "stable_json", "write_stable_json", "stable_csv", "write_stable_csv", "file_sha256", "RunLog"]
 
 #: key suffixes and names that hold wall times or machine paths
 VOLATILE = ("_time_s", "time_per_iteration_s", "timings_s", "wall_time_s", "compile", "compile_message",
@@ -51,9 +58,29 @@ def split_volatile(data: Any, path: str = "") -> tuple[Any, dict]:
 
 
 def stable_json(data: dict) -> tuple[bytes, dict]:
-    """The file's bytes (volatile keys removed, sorted layout) and the removed values."""
+    """The file's bytes (volatile keys removed, numbers to their reproducible digits, sorted layout) and the removed
+    values (at full precision)."""
     clean, removed = split_volatile(to_jsonable(data))
-    return (json.dumps(clean, indent=1, sort_keys=True) + "\n").encode("utf-8"), removed
+    return (json.dumps(round_for_file(clean), indent=1, sort_keys=True) + "\n").encode("utf-8"), removed
+
+
+def stable_csv(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> bytes:
+    """A CSV table's bytes (header + rows), each number to the digits its column's name gives
+    (:func:`~ornithopter_ocp.study.digits.round_value`)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in rows:
+        w.writerow([repr(round_value(float(x), str(k))) if isinstance(x, (float, np.floating)) else x
+                    for k, x in zip(header, row)])
+    return buf.getvalue().encode("utf-8")
+
+
+def write_stable_csv(path: str | Path, header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """Write a result table atomically (:func:`stable_csv`); returns the file's SHA-256."""
+    raw = stable_csv(header, rows)
+    atomic_write_bytes(path, raw)
+    return hashlib.sha256(raw).hexdigest()
 
 
 def file_sha256(path: str | Path) -> str:

@@ -7,11 +7,10 @@ import math
 import numpy as np
 
 from ..analysis.sweep import SweepGrid, run_sweep, select_cruise
-from ..core.io import read_json, write_csv
+from ..core.io import read_json
 from ..plotting import plot_mass_properties, plot_phase_curves, plot_sweep_maps
 from ..vehicle.dynamics import build_model
 from .context import Stage, StageResult, StudyContext
-from .io import file_sha256
 
 __all__ = ["SWEEP", "MASS", "sweep_grid", "phase_rule_choice", "run_fidelity_sweep"]
 
@@ -59,9 +58,7 @@ def _sweep(ctx: StudyContext, fidelity: str = "extended", threads: int = 2) -> S
         res.extra["cruise_paper_kinematics"] = paper.to_json()
     ctx.write_json("sweep.json", res.to_json())
 
-    write_csv(ctx.out / "sweep.csv", res.CSV_HEADER, res.csv_rows())
-
-    ctx.files["sweep.csv"] = file_sha256(ctx.out / "sweep.csv")
+    ctx.write_csv("sweep.csv", res.CSV_HEADER, res.csv_rows())
     cruise = {"cruise": res.cruise.to_json(), "cruise_paper_kinematics": paper.to_json() if paper else None,
               "weight_N": res.weight, "speed_mps": grid.speed, "frequency_hz": grid.frequency,
               "axis_angle_deg": math.degrees(grid.axis_angle), "fidelity": res.fidelity}

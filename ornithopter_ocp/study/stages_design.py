@@ -8,14 +8,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.io import read_json, write_csv
+from ..core.io import read_json
 from ..design.boundary import refine_boundary
 from ..design.grid import Axis
 from ..design.map import design_map, design_spec
 from ..design.model import design_key, plausible_si
 from ..plotting.design import plot_design_map
 from .context import Stage, StageResult, StudyContext
-from .io import file_sha256
 
 __all__ = ["DESIGN", "report_lines", "stage_axis", "DESIGN_KEY"]
 
@@ -45,8 +44,7 @@ def _design(ctx: StudyContext) -> StageResult:
     data["boundary_refined"] = refine_boundary(res)  # the grid's linear crossing, bisected to 1e-3 of a step
     ctx.write_json("design_map.json", data)
     header, rows = res.csv_rows()
-    write_csv(ctx.out / "design_map.csv", header, rows)
-    ctx.files["design_map.csv"] = file_sha256(ctx.out / "design_map.csv")
+    ctx.write_csv("design_map.csv", header, rows)
     ctx.save_figure(plot_design_map(data), "design_map.png")  # the bisected boundary marked
     c = data["counts"]
     bound = "; ".join(f"|mu| = 1 at {b['key']} = {b['value']:.5g} m (bisected: {b['status']}; the grid's linear "

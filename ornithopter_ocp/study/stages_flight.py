@@ -7,11 +7,10 @@ import math
 from ..analysis.simulate import simulate, simulate_cvodes
 from ..control.maneuver import replay
 from ..control.planner.planner import PlanError, plan_altitude_change
-from ..core.io import read_json, write_csv
+from ..core.io import read_json
 from ..plotting import plot_levelup, plot_lateral_flight, plot_trajectory
 from ..vehicle.tail_schedule import TailSchedule
 from .context import Stage, StageResult, StudyContext
-from .io import file_sha256
 from .servo_trims import with_servo_trim
 
 __all__ = ["SIMULATE", "LEVELUP", "simulate_flight"]
@@ -57,8 +56,7 @@ def simulate_flight(ctx: StudyContext, *, tail_pitch: float, duration: float, ai
         res = simulate_cvodes(model, x0, duration, sched, None, controls=controls)
     data = res.to_json()
     ctx.write_json(f"{name}.json", data)
-    write_csv(ctx.out / f"{name}.csv", res.CSV_COLUMNS, res.csv_rows())
-    ctx.files[f"{name}.csv"] = file_sha256(ctx.out / f"{name}.csv")
+    ctx.write_csv(f"{name}.csv", res.CSV_COLUMNS, res.csv_rows())
     ctx.save_figure(plot_trajectory(res, label=label), f"{name}.png")
     if ctx.dof == 6:
         ctx.save_figure(plot_lateral_flight(res), f"{name}_lateral.png")

@@ -10,12 +10,11 @@ from pathlib import Path
 from ..analysis.modes import floquet
 from ..analysis.turn import turn_branch
 from ..control.stabilize.six_dof import stabilize_six_dof
-from ..core.io import read_json, write_csv
+from ..core.io import read_json
 from ..plotting import plot_lateral_modes, plot_six_dof_gusts, plot_turn_branch
 from ..vehicle.actuated import with_servos
 from ..vehicle.dynamics import build_model
 from .context import Stage, StageResult, StudyContext
-from .io import file_sha256
 from .servo_trims import with_servo_trim
 from .stages_trim import paper_trim
 
@@ -69,8 +68,7 @@ def _lateral(ctx: StudyContext) -> StageResult:
                            "modes": [m.to_json() for m in bare_res.modes]}
     ctx.write_json("lateral_modes.json", data)
     rows = mode_rows("paper trim", data) + mode_rows("paper trim, no fin", data["without_fin"])
-    write_csv(ctx.out / "lateral_modes.csv", CSV_COLUMNS, rows)
-    ctx.files["lateral_modes.csv"] = file_sha256(ctx.out / "lateral_modes.csv")
+    ctx.write_csv("lateral_modes.csv", CSV_COLUMNS, rows)
     ctx.save_figure(plot_lateral_modes(res), "lateral_modes.png")
     lines = [f"lateral (paper trim, 6 DOF, {trim.means['airspeed']:.3f} m/s) -> {ctx.out}: {res.record.describe()}"]
     for m in res.modes:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ..analysis.trim_result import TrimResult
 from ..core.io import to_jsonable
+from .digits import round_for_file
 from .io import split_volatile
 
 __all__ = ["TRIM_FILE_KEYS", "stamp_trim_file", "trim_file_checksum", "read_trim_file"]
@@ -24,8 +25,9 @@ TRIM_FILE_KEYS = ("vehicle", "sha256")
 
 def trim_file_checksum(data: dict) -> str:
     """SHA-256 (hex) of a trim file's keys other than ``sha256``, in their JSON form (sorted keys), without the
-    wall times that a written file leaves out (:data:`~ornithopter_ocp.study.io.VOLATILE`): the file and the
-    command's stdout carry the same checksum.
+    wall times that a written file leaves out (:data:`~ornithopter_ocp.study.io.VOLATILE`), its numbers to the digits a
+    written file keeps (:func:`~ornithopter_ocp.study.digits.round_for_file`): the file and the command's stdout (full
+    precision) carry the same checksum.
 
     Parameters
     ----------
@@ -33,7 +35,7 @@ def trim_file_checksum(data: dict) -> str:
         The trim file's object (as written, or as read back).
     """
     body, _ = split_volatile({k: v for k, v in to_jsonable(data).items() if k != "sha256"})
-    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+    return hashlib.sha256(json.dumps(round_for_file(body), sort_keys=True).encode()).hexdigest()
 
 
 def stamp_trim_file(data: dict, vehicle, *, case: str, dof: int) -> dict:
