@@ -55,7 +55,7 @@ def test_small_numbers_keep_no_digit_below_the_resolution_and_tolerances_are_wri
 def test_accuracy_measures_are_written_as_their_bound():
     assert [round_bound(x) for x in (0.0, 5e-12, 1e-9, 2.9e-10, 4.6e-10, 1e-7, 1.2e-7, -3.6e-9)] == \
         [FLOOR, FLOOR, FLOOR, 1e-9, 1e-9, 1e-7, 1e-6, -1e-8]
-    assert round_bound(9.46e-4) == 9.5e-4  # a large error (a tracking error in metres) keeps two digits
+    assert round_bound(-140.60123456789) == -140.60123  # a large error (a heading error in degrees) is a number
 
 
 def test_the_rounding_is_idempotent():
@@ -85,3 +85,16 @@ def test_a_trim_files_checksum_is_the_same_at_full_precision_and_as_written():
     full = {"type": "TrimResult", "x0": [8.013456789123456, 1e-26], "periodicity_residual": 3.1e-10}
     written = json.loads(stable_json(full)[0])
     assert written != full and trim_file_checksum(written) == trim_file_checksum(full)
+
+
+def test_a_trim_file_keeps_its_orbits_solution_at_full_precision():
+    orbit = {"type": "PeriodicOrbit", "x0": [8.013456789123456, 1e-26], "p": [4.347107049012742], "period_s": 0.125,
+             "orbit": {"X": [[0.1234567890123456]], "t_s": [0.0]}, "record": {"residuals": {"start": 3e-27}},
+             "means": {"airspeed": 8.000000000012345}}
+    trim = {"type": "TrimResult", "orbit_record": orbit, "x0": orbit["x0"]}
+    kept = json.loads(stable_json(trim, exact_orbits=True)[0])
+    assert kept["orbit_record"]["x0"] == orbit["x0"] and kept["orbit_record"]["p"] == orbit["p"]
+    assert kept["orbit_record"]["orbit"] == orbit["orbit"]
+    assert kept["orbit_record"]["record"]["residuals"]["start"] == FLOOR and kept["x0"] == [8.0134568, 0.0]
+    assert kept["orbit_record"]["means"]["airspeed"] == 8.0
+    assert json.loads(stable_json(trim)[0])["orbit_record"]["x0"] == [8.0134568, 0.0]  # not a trim file

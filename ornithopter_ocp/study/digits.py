@@ -12,12 +12,16 @@ the digits above that noise, so that a rerun leaves the tracked files byte for b
   :data:`COARSE_DIGITS` significant digits;
 * an accuracy measure (a residual, an error, an agreement, a violation: :data:`BOUND_KEYS`): below :data:`NOISE`
   it is written as its power-of-ten bound (2.9e-10 as 1e-09), and at most :data:`FLOOR` as :data:`FLOOR` ("at
-  most 1e-09": below the noise of a rerun); a larger one (a tracking error of 0.9 mm) keeps :data:`COARSE_DIGITS`
-  digits;
+  most 1e-09": below the noise of a rerun); a larger one (a heading error of 140.6 deg) is a number as above;
 * the ``value`` of a check (next to its ``tolerance``) and a measure as noisy as the growth check
   (:data:`CHECK_KEYS`): its power-of-ten bound at any size (at least :data:`FLOOR`); a message's
   ``value <= tolerance`` shows the same bound;
-* a tolerance or another stated constant (:data:`EXACT_KEYS`) is written as given.
+* a tolerance or another stated constant (:data:`EXACT_KEYS`) is written as given;
+* in a trim file (``exact_orbits``), the solution of each periodic orbit (:data:`ORBIT_KEYS` of a ``PeriodicOrbit``:
+  its initial state, parameters, period and states) is written at full precision: a later stage (or ``--trim
+  FILE``) analyses the orbit read back, and its cross-checks need it to about 1e-12, more digits than another
+  machine reproduces (rounded to 8 digits the growth check failed). These arrays are the tracked text that can
+  still differ in its last digits on another machine.
 
 The rounding is idempotent (a rounded file rounds to itself), so a file read back and written again, or checked
 against a checksum of its rounded content, is unchanged. The library's ``to_json()`` in memory keeps full precision;
@@ -31,7 +35,7 @@ import re
 from typing import Any
 
 __all__ = ["DIGITS", "COARSE_DIGITS", "RESOLUTION", "NOISE", "FLOOR", "BOUND_KEYS", "COARSE_KEYS", "EXACT_KEYS",
-           "CHECK_KEYS", "round_float", "round_bound", "round_text", "round_value", "round_for_file", "format_float"]
+           "CHECK_KEYS", "ORBIT_KEYS", "round_float", "round_bound", "round_text", "round_value", "round_for_file", "format_float"]
 
 #: significant digits of a number in a tracked file
 DIGITS = 8
@@ -51,6 +55,8 @@ BOUND_KEYS = ("residual", "defect", "error", "agreement", "violation", "drift", 
 COARSE_KEYS = ("simulated", "fd_", "monodromy_sensitivity")
 #: key parts that name a measure written as its power-of-ten bound at any size
 CHECK_KEYS = ("growth_error",)
+#: the keys of a ``PeriodicOrbit`` written at full precision in a trim file
+ORBIT_KEYS = ("x0", "p", "period_s", "orbit")
 #: key parts that name a stated constant, written as given
 EXACT_KEYS = ("tolerance", "tol", "rtol", "atol", "perturbation")
 
@@ -85,7 +91,7 @@ def round_float(x: float, digits: int = DIGITS, resolution: float = RESOLUTION) 
 
 def round_bound(x: float, noise: float = NOISE) -> float:
     """An accuracy measure as written: at most :data:`FLOOR` -> :data:`FLOOR`; below ``noise`` its power-of-ten
-    bound (sign kept); else :data:`COARSE_DIGITS` significant digits.
+    bound (sign kept); else :data:`DIGITS` significant digits (a physical error: a heading error of 140.6 deg).
 
     Parameters
     ----------
@@ -102,7 +108,7 @@ def round_bound(x: float, noise: float = NOISE) -> float:
     if a < noise:
         exp = math.ceil(math.log10(format_float(a, 12)))  # 1e-7 stays 1e-7 (its log10 is not exactly -7)
         return math.copysign(float(f"1e{exp}"), x)
-    return format_float(x, COARSE_DIGITS)
+    return round_float(x)
 
 
 #: a number just before `` <= `` in a message: a check's value against its tolerance
@@ -149,7 +155,7 @@ def round_value(x: Any, key: str) -> Any:
     return round_for_file({key: x})[key]
 
 
-def round_for_file(data: Any, kind: str = "number") -> Any:
+def round_for_file(data: Any, kind: str = "number", *, exact_orbits: bool = False) -> Any:
     """A JSON-ready object (:func:`~ornithopter_ocp.core.io.to_jsonable`) with every float rounded for a tracked file.
 
     Parameters
@@ -157,15 +163,23 @@ def round_for_file(data: Any, kind: str = "number") -> Any:
     data : dict, list or scalar
         The object (dict keys are strings).
     kind : str
-        How the floats of ``data`` are rounded: ``"number"``, ``"coarse"``, ``"bound"``, ``"check"`` or ``"exact"``; a dict key
-        naming another kind (:data:`BOUND_KEYS`, :data:`COARSE_KEYS`, :data:`EXACT_KEYS`) sets it for its value.
+        How the floats of ``data`` are rounded: ``"number"``, ``"coarse"``, ``"bound"``, ``"check"`` or ``"exact"``;
+        a dict key naming another kind (:data:`BOUND_KEYS`, :data:`COARSE_KEYS`, :data:`EXACT_KEYS`) sets it for its
+        value.
+    exact_orbits : bool
+        Write the :data:`ORBIT_KEYS` of every ``PeriodicOrbit`` at full precision (a trim file).
     """
     if isinstance(data, dict):
         check = "tolerance" in data and "value" in data  # a check: its value is an accuracy measure
-        return {k: round_for_file(v, "check" if check and k == "value" else _kind(str(k), kind))
-                for k, v in data.items()}
+        orbit = exact_orbits and data.get("type") == "PeriodicOrbit"
+
+        def kind_of(k):
+            if orbit and k in ORBIT_KEYS:
+                return "exact"
+            return "check" if check and k == "value" else _kind(str(k), kind)
+        return {k: round_for_file(v, kind_of(k), exact_orbits=exact_orbits) for k, v in data.items()}
     if isinstance(data, list):
-        return [round_for_file(v, kind) for v in data]
+        return [round_for_file(v, kind, exact_orbits=exact_orbits) for v in data]
     if isinstance(data, float) and not isinstance(data, bool):
         if kind == "exact":
             return data

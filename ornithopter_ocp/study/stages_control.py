@@ -60,7 +60,7 @@ def _plan(ctx: StudyContext, trim):
         if hasattr(op, "schedule") and op.success and abs(op.trim_tail_pitch - trim.tail_pitch) < 1e-9:
             return op.schedule(), op.target_altitude, "levelup stage"
         if isinstance(op, dict) and op.get("success") and "tail_pitch_schedule" in op and \
-                abs(op.get("trim_tail_pitch_rad", math.nan) - trim.tail_pitch) < 1e-9:
+                abs(op.get("trim_tail_pitch_rad", math.nan) - trim.tail_pitch) < 1e-8:  # the file's 8 digits
             s = op["tail_pitch_schedule"]
             return (TailSchedule.linear(np.asarray(s["t_s"], float), np.asarray(s["tail_pitch_rad"], float)),
                     float(op["target_altitude_m"]), "levelup.json")

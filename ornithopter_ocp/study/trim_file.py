@@ -35,7 +35,7 @@ def trim_file_checksum(data: dict) -> str:
         The trim file's object (as written, or as read back).
     """
     body, _ = split_volatile({k: v for k, v in to_jsonable(data).items() if k != "sha256"})
-    return hashlib.sha256(json.dumps(round_for_file(body), sort_keys=True).encode()).hexdigest()
+    return hashlib.sha256(json.dumps(round_for_file(body, exact_orbits=True), sort_keys=True).encode()).hexdigest()
 
 
 def stamp_trim_file(data: dict, vehicle, *, case: str, dof: int) -> dict:
