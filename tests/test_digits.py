@@ -82,8 +82,9 @@ def test_the_hash_recorded_is_that_of_the_rounded_file(tmp_path):
 
 
 def test_a_trim_files_checksum_is_the_same_at_full_precision_and_as_written():
-    full = {"type": "TrimResult", "x0": [8.013456789123456, 1e-26], "periodicity_residual": 3.1e-10}
-    written = json.loads(stable_json(full)[0])
+    full = {"type": "TrimResult", "x0": [8.013456789123456, 1e-26], "periodicity_residual": 3.1e-10,
+            "mean_power_W": 2.978158250144361}
+    written = json.loads(stable_json(full, exact_orbits=True)[0])  # as the trim command writes trim_<case>.json
     assert written != full and trim_file_checksum(written) == trim_file_checksum(full)
 
 
@@ -95,6 +96,6 @@ def test_a_trim_file_keeps_its_orbits_solution_at_full_precision():
     kept = json.loads(stable_json(trim, exact_orbits=True)[0])
     assert kept["orbit_record"]["x0"] == orbit["x0"] and kept["orbit_record"]["p"] == orbit["p"]
     assert kept["orbit_record"]["orbit"] == orbit["orbit"]
-    assert kept["orbit_record"]["record"]["residuals"]["start"] == FLOOR and kept["x0"] == [8.0134568, 0.0]
+    assert kept["orbit_record"]["record"]["residuals"]["start"] == FLOOR and kept["x0"] == orbit["x0"]
     assert kept["orbit_record"]["means"]["airspeed"] == 8.0
     assert json.loads(stable_json(trim)[0])["orbit_record"]["x0"] == [8.0134568, 0.0]  # not a trim file

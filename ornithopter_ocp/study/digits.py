@@ -17,8 +17,8 @@ the digits above that noise, so that a rerun leaves the tracked files byte for b
   (:data:`CHECK_KEYS`): its power-of-ten bound at any size (at least :data:`FLOOR`); a message's
   ``value <= tolerance`` shows the same bound;
 * a tolerance or another stated constant (:data:`EXACT_KEYS`) is written as given;
-* in a trim file (``exact_orbits``), the solution of each periodic orbit (:data:`ORBIT_KEYS` of a ``PeriodicOrbit``:
-  its initial state, parameters, period and states) is written at full precision: a later stage (or ``--trim
+* in a trim file (``exact_orbits``), the solution of each periodic orbit (:data:`ORBIT_KEYS` of a ``PeriodicOrbit``
+  and of a ``TrimResult``: its initial state, parameters, controls, period and states) is written at full precision: a later stage (or ``--trim
   FILE``) analyses the orbit read back, and its cross-checks need it to about 1e-12, more digits than another
   machine reproduces (rounded to 8 digits the growth check failed). These arrays are the tracked text that can
   still differ in its last digits on another machine.
@@ -55,8 +55,8 @@ BOUND_KEYS = ("residual", "defect", "error", "agreement", "violation", "drift", 
 COARSE_KEYS = ("simulated", "fd_", "monodromy_sensitivity")
 #: key parts that name a measure written as its power-of-ten bound at any size
 CHECK_KEYS = ("growth_error",)
-#: the keys of a ``PeriodicOrbit`` written at full precision in a trim file
-ORBIT_KEYS = ("x0", "p", "period_s", "orbit")
+#: the keys of a ``PeriodicOrbit`` or a ``TrimResult`` written at full precision in a trim file
+ORBIT_KEYS = ("x0", "p", "u", "period_s", "orbit")
 #: key parts that name a stated constant, written as given
 EXACT_KEYS = ("tolerance", "tol", "rtol", "atol", "perturbation")
 
@@ -167,11 +167,11 @@ def round_for_file(data: Any, kind: str = "number", *, exact_orbits: bool = Fals
         a dict key naming another kind (:data:`BOUND_KEYS`, :data:`COARSE_KEYS`, :data:`EXACT_KEYS`) sets it for its
         value.
     exact_orbits : bool
-        Write the :data:`ORBIT_KEYS` of every ``PeriodicOrbit`` at full precision (a trim file).
+        Write the :data:`ORBIT_KEYS` of every ``PeriodicOrbit`` and ``TrimResult`` at full precision (a trim file).
     """
     if isinstance(data, dict):
         check = "tolerance" in data and "value" in data  # a check: its value is an accuracy measure
-        orbit = exact_orbits and data.get("type") == "PeriodicOrbit"
+        orbit = exact_orbits and data.get("type") in ("PeriodicOrbit", "TrimResult")
 
         def kind_of(k):
             if orbit and k in ORBIT_KEYS:
