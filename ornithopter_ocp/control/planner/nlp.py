@@ -210,6 +210,7 @@ class PlannerNlp:
         settings = settings.for_vehicle(model.vehicle)
         self.model, self.trim, self.beats, self.settings = model, trim, int(beats), settings
         self.T, self.dtrim = trim.period_s, trim.tail_pitch
+        self._node_maps = None
         self._grid(breaks)
         self._constraints()
         self._objective()
@@ -255,7 +256,7 @@ class PlannerNlp:
         model, trim, settings = self.model, self.trim, self.settings
         d = model.description
         nx, T, X_ref, col = self.nx, self.T, self.X_ref, self.col
-        deg, n_int = settings.degree, self.mesh.intervals
+        deg = settings.degree
         iz_full = d.index("states", model.altitude_state)
         iz = int(np.nonzero(self.states == iz_full)[0][0])
         comp = model.compiled_flow()
@@ -285,21 +286,14 @@ class PlannerNlp:
         dev = ca.Function("deviation_ode", [tt, yd, yv, xr, fr], [xdot[self.states.tolist()] - fr],
                           ["t", "y", "delta", "x_ref", "f_ref"], ["ydot"])
         F = dev.map(col.size, "thread", 2)(tc[None, :], Y[:, col], delta_col, X_ref[:, col], f_ref[self.states])
-        D, E = _node_matrices(n_int, deg)
-        defects = ca.mtimes(F, _dm(sps.diags(self.h_col).tocsc())) - ca.mtimes(Y, D)
-        starts = Y[:, :-1][:, ::deg + 1]
-        nexts = ca.horzcat(starts[:, 1:], Y[:, -1])
-        continuity = ca.mtimes(Y, E) - nexts
-        per = [int(np.nonzero(self.states == i)[0][0]) for i in d.indices("states", d.periodic_states)]
+        self.dev, self.f_ref = dev, f_ref[self.states]
+        self.Y, self.knots_sym, self.slack_sym = Y, knots, slack
+        self.iz, self.iz_full = iz, iz_full
+        self.per = [int(np.nonzero(self.states == i)[0][0]) for i in d.indices("states", d.periodic_states)]
         self.target = ca.MX.sym("target_altitude")
         self.sign = ca.MX.sym("direction")
         self.beat_nodes = np.arange(1, self.beats + 1) * settings.intervals_per_beat * (deg + 1)
-        h_beats = -(ca.DM(X_ref[iz_full, self.beat_nodes]) + Y[iz, self.beat_nodes].T)
-        end_alt = -(X_ref[iz_full, -1] + Y[iz, -1]) - self.target
-        parts = [("collocation", ca.vec(defects)), ("continuity", ca.vec(continuity)), ("start", Y[:, 0]),
-                 ("terminal", ca.vertcat(Y[per, -1], end_alt, knots[-1] - dtrim, knots[0] - dtrim)),
-                 ("overshoot", (self.sign * (ca.vec(h_beats) - self.target) - slack)),
-                 ("rate", knots[1:] - knots[:-1])]
+        parts = self.constraint_parts(F)
         self.groups, off = {}, 0
         for name, e in parts:
             self.groups[name] = slice(off, off + e.numel())
@@ -310,10 +304,34 @@ class PlannerNlp:
         self.lbg[self.groups["overshoot"]] = -np.inf
         lim = settings.rate_limit * T
         self.lbg[self.groups["rate"]], self.ubg[self.groups["rate"]] = -lim, lim
-        self.Y, self.knots_sym, self.slack_sym = Y, knots, slack
         self.beat_of, self.frac = beat_of, frac
-        self.iz, self.per, self.iz_full = iz, per, iz_full
         self.per_full = d.indices("states", d.periodic_states)
+
+    def constraint_parts(self, F) -> list[tuple[str, ca.MX]]:
+        """The constraint groups (name, expression) for the deviation's right-hand side ``F`` at the collocation
+        points (nx x points): the planned flow, or a free symbol for the constraints' linear part.
+
+        Parameters
+        ----------
+        F : casadi.MX
+            ``f(x* + y, delta) - f*`` at the collocation points (planned states x points).
+        """
+        Y, knots, slack = self.Y, self.knots_sym, self.slack_sym
+        deg = self.settings.degree
+        if self._node_maps is None:
+            self._node_maps = _node_matrices(self.mesh.intervals, deg), _dm(sps.diags(self.h_col).tocsc())
+        (D, E), Hd = self._node_maps
+        defects = ca.mtimes(F, Hd) - ca.mtimes(Y, D)
+        starts = Y[:, :-1][:, ::deg + 1]
+        nexts = ca.horzcat(starts[:, 1:], Y[:, -1])
+        continuity = ca.mtimes(Y, E) - nexts
+        iz, iz_full, X_ref = self.iz, self.iz_full, self.X_ref
+        h_beats = -(ca.DM(X_ref[iz_full, self.beat_nodes]) + Y[iz, self.beat_nodes].T)
+        end_alt = -(X_ref[iz_full, -1] + Y[iz, -1]) - self.target
+        return [("collocation", ca.vec(defects)), ("continuity", ca.vec(continuity)), ("start", Y[:, 0]),
+                ("terminal", ca.vertcat(Y[self.per, -1], end_alt, knots[-1] - self.dtrim, knots[0] - self.dtrim)),
+                ("overshoot", (self.sign * (ca.vec(h_beats) - self.target) - slack)),
+                ("rate", knots[1:] - knots[:-1])]
 
     def _objective(self) -> None:
         """The objective (tail effort, rate, overshoot; order 1) and its scale parameter."""

@@ -17,33 +17,30 @@ import math
 import sys
 import time
 import warnings
+from collections import OrderedDict
 
 import casadi as ca
 import numpy as np
-import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 
-from ...analysis.simulate import simulate_cvodes
 from ...analysis.trim_result import TrimResult
 from ...core.interrupts import interruptible
-from ...core.record import Check, SolveRecord
+from ...core.record import SolveRecord
 from ...core.solver import IPOPT_DEFAULTS, SolverError
 from ...periodic.linearize import beat_map, interval_maps
-from ...vehicle.tail_schedule import TailSchedule
+from .guess import collocated_deviation, lq_knots
 from .hessian import PlannerHessian
 from .jacobian import constraints_with_jacobian
 from .nlp import PlannerNlp, PlannerSettings
 from .progress import IpoptProgress
 from .reach import reach_advice, steady_climb_rates
 from .result import PlanResult
+from .verification import ALTITUDE_TOL, ORBIT_TOL, plan_result, reflown
 
 __all__ = ["PlanError", "PlanResult", "Planner", "plan_altitude_change", "PlannerSettings", "ALTITUDE_TOL",
-           "min_beats"]
+           "ORBIT_TOL", "min_beats", "cached_planner", "PLANNER_CACHE_SIZE"]
 
-#: the re-flight must end within this distance of the target [m]
-ALTITUDE_TOL = 0.01
-#: ... with the periodic states within this of the trim orbit [SI]
-ORBIT_TOL = 1e-3
+#: planners kept per model by :func:`cached_planner`
+PLANNER_CACHE_SIZE = 4
 
 
 def min_beats(model) -> int:
@@ -154,71 +151,23 @@ class Planner:
     def linear_guess(self, target_altitude: float) -> np.ndarray:
         """Initial guess from the linearisation: the knots of the equality-constrained LQ problem on the
         wingbeat map of the trim orbit (:mod:`~ornithopter_ocp.periodic.linearize`), clipped to the bounds, and the
-        states of a nonlinear RK4 flight of that schedule.
+        deviation that satisfies this mesh's collocation equations for them
+        (:mod:`~ornithopter_ocp.control.planner.guess`).
 
         Parameters
         ----------
         target_altitude : float
             [m].
         """
-        nlp, s = self.nlp, self.settings
+        nlp = self.nlp
         if self._beat_map is None:
             self._beat_map = beat_map(interval_maps(self.model, self.trim))
-        Phi, Ga, Gb = (m_.reshape(m_.shape[0], -1) for m_ in self._beat_map)
-        B = self.beats
-        nx = nlp.nx_full
-        # terminal deviation as a linear function of the knots v_0..v_B: S v
-        S = np.zeros((nx, B + 1))
-        P = np.eye(nx)
-        for k in range(B - 1, -1, -1):
-            S[:, k] += (P @ Ga).ravel()
-            S[:, k + 1] += (P @ Gb).ravel()
-            P = P @ Phi
-        h0 = float(self.model.altitude_of(self.trim.x0))
-        rows = list(nlp.per_full) + [nlp.iz_full]
-        C = S[rows][:, 1:B]
-        rhs = np.zeros(len(rows))
-        rhs[-1] = -(target_altitude - h0)
-        # effort (trapezoid of the squares) and rate of the free knots, with the objective's weights
-        H = np.eye(B - 1) * (2.0 / 3.0) / s.tail_range**2 / B
-        Dm = (np.eye(B + 1, k=1) - np.eye(B + 1))[:B, :][:, 1:B] / self.trim.period_s
-        H = H + s.rate_weight * (Dm.T @ Dm) / s.rate_scale**2 / B
-        K = np.block([[H, C.T], [C, np.zeros((len(rows), len(rows)))]])
-        v = np.linalg.lstsq(K, np.concatenate([np.zeros(B - 1), rhs]), rcond=None)[0][:B - 1]
-        knots = nlp.dtrim + np.concatenate([[0.0], v, [0.0]])
-        lim = s.rate_limit * self.trim.period_s
-        lo, hi = self.lbx[nlp.ny], self.ubx[nlp.ny]
-        for k in range(1, B + 1):  # clip to the range and the rate limit, forwards
-            knots[k] = np.clip(knots[k], max(lo, knots[k - 1] - lim), min(hi, knots[k - 1] + lim))
-        knots[-1] = nlp.dtrim
-        sim = simulate_cvodes(self.model, self.trim.x0, self.duration, TailSchedule.linear(
-            np.arange(B + 1) * self.trim.period_s, knots), self.trim.p, t_out=nlp.t, rtol=1e-8, atol=1e-8)
-        Y = self._collocated((sim.x.T - nlp.X_ref)[nlp.states], knots, target_altitude)
+        knots = lq_knots(self.model, self.trim, nlp, self._beat_map, target_altitude, self.lbx, self.ubx)
+        Y = collocated_deviation(self, knots, target_altitude)
         h_beats = -(nlp.X_ref[nlp.iz_full, nlp.beat_nodes] + Y[nlp.iz, nlp.beat_nodes])
-        sign = 1.0 if target_altitude >= h0 else -1.0
+        sign = 1.0 if target_altitude >= float(self.model.altitude_of(self.trim.x0)) else -1.0
         slack = np.maximum(sign * (h_beats - target_altitude), 0.0)
         return np.concatenate([Y.T.ravel(), knots, slack])
-
-    def _collocated(self, Y0: np.ndarray, knots: np.ndarray, target: float) -> np.ndarray:
-        """The deviation that satisfies this mesh's collocation equations for a fixed schedule (Newton from the
-        flight's values at the nodes, which the coarse mesh does not reproduce exactly in the pitch rate)."""
-        nlp = self.nlp
-        rows = np.concatenate([np.arange(self.groups[k].start, self.groups[k].stop)
-                               for k in ("collocation", "continuity", "start")])
-        par = [target, 1.0, 1.0]
-        z = np.concatenate([Y0.T.ravel(), knots, np.zeros(self.beats)])
-        with interruptible() as guard:
-            for _ in range(8):
-                g = np.asarray(self.g_fun(z, par), float).ravel()[rows]
-                if np.abs(g).max() < 1e-10:
-                    break
-                J = self.jacobian(z, par, np.zeros(self.lbg.size))[0]
-                colind, row = (np.asarray(v) for v in J.sparsity().get_ccs())
-
-                Jm = sps.csc_matrix((np.asarray(J.nonzeros(), float), row, colind), shape=J.shape)[rows][:, :nlp.ny]
-                z[:nlp.ny] -= spla.spsolve(Jm.tocsc(), g)
-                guard.check()
-        return z[:nlp.ny].reshape(nlp.mesh.points, nlp.nx).T
 
     def solve(self, target_altitude: float, *, warm: bool = True, verify: bool = True,
               raise_on_failure: bool = True) -> PlanResult:
@@ -311,42 +260,50 @@ class Planner:
         return reach_advice(change, self.duration, self.steady_climb_rates(), self.settings)
 
     def _result(self, z, cost, record, target, h0) -> PlanResult:
-        nlp = self.nlp
-        Y = z[:nlp.ny].reshape(nlp.mesh.points, nlp.nx).T
-        X = nlp.X_ref.copy()
-        X[nlp.states] += Y
-        d = self.model.description
-        knots = z[nlp.ny:nlp.ny + nlp.nk]
-        t_knots = np.arange(self.beats + 1) * self.trim.period_s
-        u, w, th = X[d.index("states", "u")], X[d.index("states", "w")], X[d.index("states", "theta")]
-        # x_E is not planned (nothing depends on it): integrated from the planned velocities for the path
-        vx = u * np.cos(th) + w * np.sin(th)
-        x_e = X[d.index("states", "x_E")][0] + np.concatenate([[0.0], np.cumsum(0.5 * (vx[1:] + vx[:-1])
-                                                                                 * np.diff(nlp.t))])
-        return PlanResult(t_s=t_knots, tail_pitch=knots, t_nodes=nlp.t, altitude=-X[d.index("states", "z_E")],
-                          airspeed=np.hypot(u, w), theta=th, x_e=x_e,
-                          start_altitude=h0, target_altitude=target, trim_tail_pitch=nlp.dtrim, cost=cost,
-                          record=record, verification={}, settings=self.settings, beats=self.beats, z=z)
+        return plan_result(self, z, cost, record, target, h0)
 
     def _verified(self, plan: PlanResult) -> PlanResult:
-        trim, model = self.trim, self.model
-        H = self.duration
-        sim = simulate_cvodes(model, trim.x0, H, plan.schedule(), trim.p, t_out=np.linspace(0.0, H, self.beats + 1),
-                              rtol=1e-10, atol=1e-10)
-        per = self.nlp.per_full
-        h_end = float(model.altitude_of(sim.x[-1]))
-        orbit = float(np.max(np.abs(sim.x[-1, per] - trim.x0[per])))
-        last = plan.t_s >= H - 1.0 - 1e-9
-        tv = float(np.sum(np.abs(np.diff(plan.tail_pitch[last]))))
-        ver = {"method": "CVODES (rtol 1e-10) with the schedule, linear between the beat knots, from the trim's x0",
-               "final_altitude_m": h_end, "final_altitude_error_m": h_end - plan.target_altitude,
-               "terminal_periodicity_residual": orbit, "tail_pitch_total_variation_final_second_deg": math.degrees(tv),
-               "max_rate_deg_s": math.degrees(float(np.max(np.abs(np.diff(plan.tail_pitch)))) / trim.period_s)}
-        checks = (Check(name="final_altitude", value=abs(h_end - plan.target_altitude), tolerance=ALTITUDE_TOL,
-                        description="|re-flown final altitude - target| (CVODES, rtol 1e-10)"),
-                  Check(name="terminal_orbit", value=orbit, tolerance=ORBIT_TOL,
-                        description="max |x(H) - x*(0)| of the periodic states after the re-flight"))
-        return PlanResult(**{**plan.__dict__, "verification": ver, "record": plan.record.with_checks(*checks)})
+        return reflown(self, plan)
+
+
+def cached_planner(model, trim, beats: int, settings: PlannerSettings = PlannerSettings(), *,
+                   ipopt_options: dict | None = None, progress=sys.stderr) -> Planner:
+    """The :class:`Planner` of ``(trim, beats, settings, ipopt_options)``, built once per model and kept in its
+    cache (the :data:`PLANNER_CACHE_SIZE` most recent), so that repeated plans skip the build of the NLP,
+    its derivatives and the solver. Solved with ``warm=False`` it gives the plan of a new planner.
+
+    Parameters
+    ----------
+    model : Model
+    trim : TrimResult
+        The very trim object (a planner is kept for it, not for an equal one).
+    beats : int
+    settings : PlannerSettings
+    ipopt_options : dict, optional
+    progress : file or None
+        Where this planner's progress lines now go.
+
+    Examples
+    --------
+    >>> import math
+    >>> import ornithopter_ocp as oo
+    >>> from ornithopter_ocp.control.planner.planner import cached_planner
+    >>> model = oo.build_model(oo.load_vehicle())          # the shipped Cybird-P1 vehicle
+    >>> trim = oo.trim(model, tail_pitch=math.radians(9.6), altitude=10.5, guess_speed=8.0)
+    >>> cached_planner(model, trim, 40, progress=None) is cached_planner(model, trim, 40, progress=None)
+    True
+    """
+    store = model.cache.setdefault("planners", OrderedDict())
+    key = (id(trim), int(beats), settings, tuple(sorted((k, repr(v)) for k, v in (ipopt_options or {}).items())))
+    planner = store.get(key)
+    if planner is None or planner.trim is not trim:
+        planner = Planner(model, trim, beats, settings, progress=progress, ipopt_options=ipopt_options)
+        store[key] = planner
+        while len(store) > PLANNER_CACHE_SIZE:
+            store.popitem(last=False)
+    store.move_to_end(key)
+    planner.progress.stream = progress
+    return planner
 
 
 def plan_altitude_change(model, trim, *, target_altitude: float, duration: float,
@@ -408,8 +365,8 @@ def plan_altitude_change(model, trim, *, target_altitude: float, duration: float
     best, cands, last_err = None, [], None
     for b in sorted(set(beats_list)):
         try:
-            r = Planner(model, trim, b, settings, progress=progress, ipopt_options=ipopt_options).solve(
-                target_altitude, raise_on_failure=True)
+            r = cached_planner(model, trim, b, settings, progress=progress, ipopt_options=ipopt_options).solve(
+                target_altitude, warm=False, raise_on_failure=True)
         except PlanError as exc:
             cands.append({"duration_s": b * T, "success": False, "status": exc.status, "cost": None})
             last_err = exc
