@@ -20,10 +20,16 @@ Printed, with MET / MISSED:
 * the planner called in a loop: the 20 s planner solving 17, 12, 8 and 14.7 m in turn, each warm-started
   from the previous plan (iterations and time per target);
 * the baseline in the same run: the Gauss-Newton Hessian (the objective's only, the earlier formulation's
-  choice) on the 20 s / 14.7 m problem, its iterations and time, as a ratio (``--no-baseline`` skips it).
+  choice) on the 20 s / 14.7 m problem, its iterations and time, as a ratio (``--no-baseline`` skips it);
+* the plan as a user calls it: ``oo.plan_altitude_change(model, trim, target_altitude=14.7, duration=20.0)``
+  (and 40 s) with no planner kept for the trim, its wall time including the NLP build, the guess, IPOPT and
+  the CVODES re-flight under 3 s (20 s) and 6 s (40 s), and its IPOPT solve time against the same bounds;
+  a second call (the planner kept by ``cached_planner``) is printed beside;
+* the first call of the README's Python block (trim, Floquet modes, a 5 s plan) in a fresh interpreter, its
+  wall time under 8 s (``--no-readme`` skips it), with the times of its steps.
 
 Run: ``python benchmarks/bench_levelup.py [--quick] [--horizons 10 20 30 40] [--targets 8 12 14.7 17]
-[--no-baseline]``; the full grid takes several minutes, ``--quick`` runs horizons 20 and 40 s to 14.7 m
+[--no-baseline] [--no-readme]``; the full grid takes several minutes, ``--quick`` runs horizons 20 and 40 s to 14.7 m
 and 8 m only. Writes ``benchmarks/results/bench_levelup.json`` (``bench_levelup_quick.json`` with
 ``--quick``).
 """
@@ -32,9 +38,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import re
 import statistics
+import subprocess
 import sys
 import time
+from pathlib import Path
 
 import casadi as ca
 from _common import header, target_line, timed, write_results
@@ -52,6 +62,13 @@ TV_TARGET_DEG = 3.0
 ALT_TARGET_M = 0.01
 MAIN = (20.0, 14.7)
 LONG = (40.0, 14.7)
+#: plan_altitude_change wall time targets (build, guess, IPOPT and re-flight) [s] by horizon [s]
+PLAN_WALL_TARGETS_S = {20.0: 3.0, 40.0: 6.0}
+README_TARGET_S = 8.0
+README = Path(__file__).resolve().parent.parent / "README.md"
+#: the README's Python block with the time of each step printed (stderr) after the line that ends it
+README_STEPS = (("import ornithopter_ocp", "import"), ("oo.build_model(", "model"), ("oo.trim(", "trim"),
+                ("oo.floquet(", "floquet"), ("oo.plan_altitude_change(", "plan"))
 
 
 def run(model, tr, horizon: float, target: float, settings=PlannerSettings(), ipopt=None) -> dict:
@@ -126,6 +143,52 @@ def warm_loop(planner, targets) -> list[dict]:
     return out
 
 
+def user_plan(model, tr, horizon: float, target: float) -> dict:
+    """``oo.plan_altitude_change`` as a user calls it, with no planner kept for the trim (its wall time includes the
+    build), then once more (the kept planner)."""
+    model.cache.pop("planners", None)
+    out = {"horizon_s": horizon, "target_m": target}
+    for name in ("first", "again"):
+        t0 = time.perf_counter()
+        try:
+            r, ok = oo.plan_altitude_change(model, tr, target_altitude=target, duration=horizon, progress=None), True
+        except PlanError as exc:
+            r, ok = exc.result, False
+        out[name] = {"wall_s": time.perf_counter() - t0, "success": ok, "ipopt_solve_s": r.record.solve_time_s,
+                     "build_s": r.record.build_time_s, "iterations": r.record.iterations,
+                     "final_altitude_m": r.verification.get("final_altitude_m")}
+    f, a = out["first"], out["again"]
+    print(f"  plan_altitude_change {horizon:g} s -> {target:g} m: {f['wall_s']:.2f} s wall (build {f['build_s']:.2f} s, "
+          f"IPOPT {f['ipopt_solve_s']:.2f} s, {f['iterations']} it, {'verified' if f['success'] else 'FAILED'}); "
+          f"again (planner kept) {a['wall_s']:.2f} s", flush=True)
+    return out
+
+
+def readme_first_call() -> dict:
+    """The README's Python block in a fresh interpreter: wall time of the process and of each step [s]."""
+    code = re.search(r"## Python\n+```python\n(.*?)```", README.read_text(), flags=re.S).group(1)
+    lines, pending = ["import sys as _s, time as _t", "_t0 = _t.perf_counter()"], []
+    for line in code.splitlines() + [""]:
+        if line and not line.startswith(" "):  # a new statement: the steps of the one before are done
+            lines += [f"print('step {name}', _t.perf_counter() - _t0, file=_s.stderr)" for name in pending]
+            pending = [name for key, name in README_STEPS if key in line]
+        lines.append(line)
+    lines += [f"print('step {name}', _t.perf_counter() - _t0, file=_s.stderr)" for name in pending]
+    env = dict(os.environ, MPLBACKEND="Agg")
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", "\n".join(lines)], capture_output=True, text=True, env=env,
+                          check=False)
+    wall = time.perf_counter() - t0
+    marks = [ln.split() for ln in proc.stderr.splitlines() if ln.startswith("step ")]
+    steps, prev = {}, 0.0
+    for _, name, t in marks:
+        steps[name] = float(t) - prev
+        prev = float(t)
+    print(f"README Python block, first call in a fresh interpreter: {wall:.2f} s wall ("
+          + ", ".join(f"{k} {v:.2f} s" for k, v in steps.items()) + f"), exit code {proc.returncode}", flush=True)
+    return {"wall_s": wall, "steps_s": steps, "returncode": proc.returncode, "stdout": proc.stdout}
+
+
 def row_json(row: dict) -> dict:
     r = row["result"]
     v = dict(r.verification) if r is not None else {}
@@ -143,6 +206,7 @@ def main(argv=None) -> int:
     ap.add_argument("--horizons", type=float, nargs="+", default=None)
     ap.add_argument("--targets", type=float, nargs="+", default=None)
     ap.add_argument("--no-baseline", action="store_true")
+    ap.add_argument("--no-readme", action="store_true", help="skip the README block's first call")
     ap.add_argument("--repeats", type=int, default=2,
                     help="solves of the 20 s and 40 s / 14.7 m problems (from the LQ guess; median reported)")
     args = ap.parse_args(argv)
@@ -150,6 +214,7 @@ def main(argv=None) -> int:
     targets = args.targets or ([14.7, 8.0] if args.quick else [8.0, 12.0, 14.7, 17.0])
     t_script = time.perf_counter()
     mach = header("bench_levelup" + (" --quick" if args.quick else ""))
+    readme = None if args.no_readme else readme_first_call()  # first: nothing else of this run competes with it
     scen = load_scenario()
     model = oo.build_model(scen.vehicle())
     tr = paper_trim(model, scen, search_others=False)
@@ -226,6 +291,19 @@ def main(argv=None) -> int:
             baseline = {"method": "Gauss-Newton Hessian", "status": gn["status"], "iterations": g.record.iterations,
                         "ipopt_solve_s": g.record.solve_time_s, "wall_s": t_gn, "ratio_over_exact": ratio_gn,
                         "ratio_is_lower_bound": not g.record.converged}
+    user = [user_plan(model, tr, H, MAIN[1]) for H in PLAN_WALL_TARGETS_S if H in horizons]
+    for u in user:
+        bound = PLAN_WALL_TARGETS_S[u["horizon_s"]]
+        f, fail = u["first"], "" if u["first"]["success"] else " (FAILED)"
+        results_targets.append(target_line(f"{u['horizon_s']:g} s plan: plan_altitude_change wall{fail}",
+                                           f["wall_s"] if f["success"] else nan, bound, " s"))
+        results_targets.append(target_line(f"{u['horizon_s']:g} s plan: its IPOPT solve{fail}",
+                                           f["ipopt_solve_s"] if f["success"] else nan, bound, " s"))
+    if readme is not None:
+        results_targets.append(target_line("README Python block, first call (fresh interpreter)"
+                                           + ("" if readme["returncode"] == 0 else " (FAILED)"),
+                                           readme["wall_s"] if readme["returncode"] == 0 else nan, README_TARGET_S,
+                                           " s"))
     conv = [row["result"] for row in rows.values() if row["result"] is not None and row["result"].success]
     tv = max((c.verification["tail_pitch_total_variation_final_second_deg"] for c in conv), default=nan)
     err = max((abs(c.verification["final_altitude_error_m"]) for c in conv), default=nan)
@@ -238,7 +316,8 @@ def main(argv=None) -> int:
     write_results("bench_levelup_quick" if args.quick else "bench_levelup", {
         "benchmark": "bench_levelup", "quick": args.quick, "machine": mach, "start_altitude_m": h0,
         "settings": repr(PlannerSettings()), "grid": [row_json(row) for row in rows.values()],
-        "converged": n_ok, "plans": len(rows), "baseline": baseline, "warm_loop": loop, "targets": results_targets,
+        "converged": n_ok, "plans": len(rows), "baseline": baseline, "warm_loop": loop, "user_plans": user,
+        "readme_first_call": readme, "targets": results_targets,
         "total_time_s": total})
     return 0
 
