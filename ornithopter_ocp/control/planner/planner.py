@@ -124,10 +124,12 @@ class Planner:
                                   progress_every, progress)
         # MUMPS' automatic ordering: METIS (the trims' choice) gave 10x slower and unreliable steps here
         # from the LQ guess the barrier starts small and decreases monotonically (measured: 9-10 iterations
-        # against 14-24 with the adaptive strategy from mu = 0.1); feasible plans converge in under 20
-        # iterations, so 50 is a generous cap that makes an unreachable target fail in seconds, not minutes
+        # against 14-24 with the adaptive strategy from mu = 0.1; from mu = 1e-7 rather than 1e-5, 8 against 9 for
+        # 20 s to 14.7 m, 9 against 10 for 20 s to 8 m, 7 against 10 for 5 s to 11 m, 8 for 40 s either way, the
+        # knots within 6e-5 deg); feasible plans converge in under 20 iterations, so 50 is a generous cap that
+        # makes an unreachable target fail in seconds, not minutes
         opts = dict(IPOPT_DEFAULTS, mumps_pivot_order=7, tol=1e-6, constr_viol_tol=1e-8, acceptable_tol=1e-4,
-                    max_iter=50, mu_strategy="monotone", mu_init=1e-5)
+                    max_iter=50, mu_strategy="monotone", mu_init=1e-7)
         opts.update(ipopt_options or {})
         self.solver = ca.nlpsol("planner", "ipopt", {"x": nlp.z, "p": nlp.par, "f": nlp.f_scaled, "g": g},
                                 {"ipopt": opts, "print_time": False, "error_on_fail": False, "hess_lag": hess,
