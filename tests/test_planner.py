@@ -9,7 +9,7 @@ import pytest
 
 from ornithopter_ocp.control.maneuver import ManeuverError, cost_of, optimal_levelup, replay
 from ornithopter_ocp.control.planner.planner import (
-    ALTITUDE_TOL, PlanError, Planner, PlannerSettings, plan_altitude_change)
+    ALTITUDE_TOL, PlanError, Planner, PlannerSettings, cached_planner, plan_altitude_change)
 
 D = math.radians
 DURATION = 2.5  # 20 wingbeats keeps the tests short
@@ -118,6 +118,15 @@ def test_the_earlier_entry_point_still_works(model, paper_trim, climb, h0):
     with pytest.raises(TypeError, match="unexpected keyword"):
         optimal_levelup(model, paper_trim, target_altitude=h0 + CLIMB, duration=DURATION, mesh_size=3)
     assert ManeuverError is PlanError
+
+
+def test_a_repeated_plan_keeps_its_planner_and_gives_the_same_plan(model, paper_trim, climb, h0):
+    first = plan_altitude_change(model, paper_trim, target_altitude=h0 + CLIMB, duration=DURATION, progress=None)
+    kept = cached_planner(model, paper_trim, first.beats, progress=None)
+    again = plan_altitude_change(model, paper_trim, target_altitude=h0 + CLIMB, duration=DURATION, progress=None)
+    assert cached_planner(model, paper_trim, first.beats, progress=None) is kept
+    assert np.abs(again.tail_pitch - first.tail_pitch).max() < 1e-12  # from the LQ guess each time, not warm
+    assert np.abs(first.tail_pitch - climb.tail_pitch).max() < D(1e-3)  # the plan of a new planner
 
 
 def test_an_unreachable_target_fails_with_advice(model, paper_trim, h0):

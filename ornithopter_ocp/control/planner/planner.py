@@ -37,10 +37,12 @@ from .result import PlanResult
 from .verification import ALTITUDE_TOL, ORBIT_TOL, plan_result, reflown
 
 __all__ = ["PlanError", "PlanResult", "Planner", "plan_altitude_change", "PlannerSettings", "ALTITUDE_TOL",
-           "ORBIT_TOL", "min_beats", "cached_planner", "PLANNER_CACHE_SIZE"]
+           "ORBIT_TOL", "min_beats", "cached_planner", "PLANNER_CACHE_SIZE", "PLANNER_CACHE_BEATS"]
 
-#: planners kept per model by :func:`cached_planner`
+#: planners kept per model by :func:`cached_planner`, the most recent first ...
 PLANNER_CACHE_SIZE = 4
+#: ... with at most this many wingbeats together (measured: 63 MB for 160 wingbeats, 111 MB for 320)
+PLANNER_CACHE_BEATS = 640
 
 
 def min_beats(model) -> int:
@@ -271,7 +273,8 @@ class Planner:
 def cached_planner(model, trim, beats: int, settings: PlannerSettings = PlannerSettings(), *,
                    ipopt_options: dict | None = None, progress=sys.stderr) -> Planner:
     """The :class:`Planner` of ``(trim, beats, settings, ipopt_options)``, built once per model and kept in its
-    cache (the :data:`PLANNER_CACHE_SIZE` most recent), so that repeated plans skip the build of the NLP,
+    cache (the :data:`PLANNER_CACHE_SIZE` most recent, with :data:`PLANNER_CACHE_BEATS` wingbeats at most together:
+    a longer planner is not kept), so that repeated plans skip the build of the NLP,
     its derivatives and the solver. Solved with ``warm=False`` it gives the plan of a new planner.
 
     Parameters
@@ -300,10 +303,13 @@ def cached_planner(model, trim, beats: int, settings: PlannerSettings = PlannerS
     planner = store.get(key)
     if planner is None or planner.trim is not trim:
         planner = Planner(model, trim, beats, settings, progress=progress, ipopt_options=ipopt_options)
-        store[key] = planner
-        while len(store) > PLANNER_CACHE_SIZE:
+        store.pop(key, None)
+        if planner.beats <= PLANNER_CACHE_BEATS:
+            store[key] = planner
+        while len(store) > PLANNER_CACHE_SIZE or sum(p.beats for p in store.values()) > PLANNER_CACHE_BEATS:
             store.popitem(last=False)
-    store.move_to_end(key)
+    if key in store:
+        store.move_to_end(key)
     planner.progress.stream = progress
     return planner
 
