@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 
 from ..control.predictive import CONTROLLERS, MpcSettings
+from ..control.predictive.controller import JACOBIANS
 from ..control.predictive.setup import STEPS_PER_PERIOD
 from ..study.stages_track import track_stage
 from .common import context_of, emit
@@ -38,6 +39,9 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
     tr.add_argument("--substeps", type=int, default=_MPC.substeps, help="mpc: RK4 steps of its model per interval")
     tr.add_argument("--sqp-iterations", type=int, default=_MPC.iterations,
                     help="mpc: SQP steps per update (1: the real-time iteration)")
+    tr.add_argument("--jacobians", choices=list(JACOBIANS), default=_MPC.jacobians,
+                    help="mpc: the QP's dynamics linearised along the planned flight (computed once; the nonlinear "
+                         "map at the iterate) or at each iterate (the full Gauss-Newton step)")
     tr.add_argument("--max-commanded-rate", type=float, default=_MPC.max_commanded_rate,
                     help="mpc: a cost on the rate asked of the tail servo, |u - s| / tau, with this Bryson deviation "
                          "[rad/s] (default: none, the tracking LQR's cost alone; the rate limit is a constraint)")
@@ -47,7 +51,7 @@ def _cmd_track(args) -> int:
     """``ornithopter-ocp track`` (0: every check passed, 2: a check failed)."""
     settings = MpcSettings(updates_per_beat=args.updates_per_beat, horizon_beats=args.horizon_beats,
                            substeps=args.substeps, iterations=args.sqp_iterations,
-                           max_commanded_rate=args.max_commanded_rate)  # checked before the trim
+                           max_commanded_rate=args.max_commanded_rate, jacobians=args.jacobians)  # before the trim
     if STEPS_PER_PERIOD % settings.updates_per_beat:
         raise ValueError(f"--updates-per-beat {settings.updates_per_beat}; expected a divisor of {STEPS_PER_PERIOD} "
                          "(the reference's RK4 steps per wingbeat)")

@@ -24,7 +24,7 @@ import numpy as np
 from .prediction import horizon_function, interval_function, interval_value_function
 from .qp import HorizonQp, QpFailure
 
-__all__ = ["MpcSettings", "PredictiveController", "JACOBIANS"]
+__all__ = ["MpcSettings", "PredictiveController", "JACOBIANS", "plan_jacobians"]
 
 #: where the QP's dynamics are linearised: along the planned flight (frozen, the map's value at the iterate), or
 #: at the iterate itself (the full Gauss-Newton step)
@@ -56,13 +56,13 @@ class MpcSettings:
     Examples
     --------
     >>> from ornithopter_ocp.control.predictive.controller import MpcSettings
-    >>> MpcSettings().intervals                             # 8 updates per wingbeat, two wingbeats ahead
+    >>> MpcSettings().intervals                             # 16 updates per wingbeat, one wingbeat ahead
     16
     """
 
-    updates_per_beat: int = 8
-    horizon_beats: int = 2
-    substeps: int = 4
+    updates_per_beat: int = 16
+    horizon_beats: int = 1
+    substeps: int = 2
     iterations: int = 1
     max_commanded_rate: float | None = None
     jacobians: str = "plan"
@@ -93,6 +93,51 @@ class MpcSettings:
                 ", structured QP by HPIPM, warm-started from the shifted solution"}
 
 
+def plan_jacobians(model, p, riccati, settings: MpcSettings):
+    """The Jacobians ``A`` (K, nx + 1, nx + 1) and ``B`` (K, nx + 1, 1) of every control interval's map along the
+    planned flight of ``riccati`` (K intervals; one mapped evaluation, before the flight).
+
+    Parameters
+    ----------
+    model : Model
+        The controller's model.
+    p : array_like
+        Its parameters.
+    riccati : TrackingRiccati
+        The reference flight.
+    settings : MpcSettings
+        The discretisation.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(A, B)``.
+
+    Examples
+    --------
+    >>> import math
+    >>> import ornithopter_ocp as oo
+    >>> from ornithopter_ocp.control.predictive.controller import plan_jacobians
+    >>> model = oo.build_model(oo.load_vehicle())          # the shipped Cybird-P1 vehicle
+    >>> trim = oo.trim(model, tail_pitch=math.radians(9.6), altitude=10.5, guess_speed=8.0)
+    >>> setup = oo.predictive_setup(model, trim, target_altitude=11.0, duration=5.0)
+    >>> A, B = plan_jacobians(setup.model, setup.trim.p, setup.riccati, setup.settings)
+    """
+    p = np.asarray(p, float)
+    dt = float(model.period_of(p)) / settings.updates_per_beat
+    stride = int(round(dt / float(riccati.t[1] - riccati.t[0])))
+    K = (riccati.t.size - 1) // stride
+    iz = model.description.index("states", "z_E")
+    idx = np.arange(K) * stride
+    X = np.zeros((K, model.nx + 1))
+    X[:, :-1] = riccati.X[idx]
+    z = riccati.X[np.arange(K + 1) * stride, iz]
+    F = interval_function(model, dt=dt, substeps=settings.substeps).map("mpc_plan", "thread", K, [4], [])
+    _, A, B = F(X.T, riccati.tail_pitch[idx][None, :], np.arange(K) * dt, np.vstack([z[:-1], z[1:]]), p)
+    n = model.nx + 1
+    return np.asarray(A, float).reshape(n, K, n).transpose(1, 0, 2), np.asarray(B, float).T[:, :, None]
+
+
 class PredictiveController:
     """The receding-horizon tail controller about a reference flight.
 
@@ -109,6 +154,10 @@ class PredictiveController:
         The tail servo (travel and rate limit).
     settings : MpcSettings
         Discretisation and iterations.
+    tail_range : (float, float), optional
+        The band the command stays in [rad] (within the servo's travel; default the travel).
+    jacobians : tuple of ndarray, optional
+        :func:`plan_jacobians` of the same reference and settings (computed at the first update when absent).
 
     Examples
     --------
@@ -122,7 +171,7 @@ class PredictiveController:
     >>> u = ctrl.update(0, setup.start_state())            # the first tail command [rad]
     """
 
-    def __init__(self, model, p, riccati, servo, settings: MpcSettings, tail_range=None) -> None:
+    def __init__(self, model, p, riccati, servo, settings: MpcSettings, tail_range=None, jacobians=None) -> None:
         d = model.description
         self.model, self.p, self.ric, self.servo, self.s = model, np.asarray(p, float), riccati, servo, settings
         self.nx = model.nx + 1
@@ -137,7 +186,7 @@ class PredictiveController:
         N = settings.intervals
         self.F = horizon_function(model, dt=self.dt, substeps=settings.substeps, intervals=N)
         self.values = interval_value_function(model, dt=self.dt, substeps=settings.substeps, intervals=N)
-        self._plan_jac = None
+        self._plan_jac = jacobians
         self.servo_row = d.index("states", "tail_pitch_servo")
         self.iz = d.index("states", "z_E")
         self.qp = HorizonQp(nx=self.nx, intervals=N, servo_row=self.servo_row)
@@ -170,19 +219,9 @@ class PredictiveController:
         return r, self.ric.tail_pitch[idx[:-1]], PN, np.vstack([z[:-1], z[1:]])
 
     def _plan_jacobians(self):
-        """The interval maps' Jacobians along the planned flight, at every update of the reference (once)."""
+        """The interval maps' Jacobians along the planned flight (computed once per controller unless given)."""
         if self._plan_jac is None:
-            K = self.last_nodes
-            idx = np.arange(K) * self.stride
-            X = np.zeros((K, self.nx))
-            X[:, :-1] = self.ric.X[idx]
-            z = self.ric.X[np.arange(K + 1) * self.stride, self.iz]
-            F = interval_function(self.model, dt=self.dt, substeps=self.s.substeps).map("mpc_plan", "thread", K,
-                                                                                          [4], [])
-            _, A, B = F(X.T, self.ric.tail_pitch[idx][None, :], np.arange(K) * self.dt, np.vstack([z[:-1], z[1:]]),
-                        self.p)
-            self._plan_jac = (np.asarray(A, float).reshape(self.nx, K, self.nx).transpose(1, 0, 2),
-                              np.asarray(B, float).T[:, :, None])
+            self._plan_jac = plan_jacobians(self.model, self.p, self.ric, self.s)
         return self._plan_jac
 
     def _linearised(self, k: int, t0, zr):

@@ -6,7 +6,7 @@ cost-to-go along it (extended past the plan by the horizon, on the trim orbit at
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -20,7 +20,7 @@ from ..stabilize.lqr import periodic_lqr
 from ..stabilize.stabilization import tracking_weights, with_servo_weights
 from ..stabilize.track import TRACKING_INTEGRAL, TRACKING_STATES
 from ..stabilize.tracking_riccati import tracking_riccati
-from .controller import MpcSettings, PredictiveController
+from .controller import MpcSettings, PredictiveController, plan_jacobians
 
 __all__ = ["PredictiveSetup", "predictive_setup", "STEPS_PER_PERIOD"]
 
@@ -54,6 +54,8 @@ class PredictiveSetup:
         The predictive controller's settings.
     plan : Any
         The plan result (None when a schedule was given).
+    cache : dict
+        What the controllers share (the plan's Jacobians).
 
     Examples
     --------
@@ -78,11 +80,17 @@ class PredictiveSetup:
     servo: Any
     settings: MpcSettings
     plan: Any = None
+    cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def controller(self) -> PredictiveController:
-        """A fresh predictive controller on the nominal model."""
+        """A fresh predictive controller on the nominal model (the plan's Jacobians computed once per setup)."""
+        jac = None
+        if self.settings.jacobians == "plan":
+            if "plan_jacobians" not in self.cache:
+                self.cache["plan_jacobians"] = plan_jacobians(self.model, self.trim.p, self.riccati, self.settings)
+            jac = self.cache["plan_jacobians"]
         return PredictiveController(self.model, self.trim.p, self.riccati, self.servo, self.settings,
-                                    tail_range=(self.terminal.tail_lower, self.terminal.tail_upper))
+                                    tail_range=(self.terminal.tail_lower, self.terminal.tail_upper), jacobians=jac)
 
     def start_state(self) -> np.ndarray:
         """The trim's start with the altitude error's integral (zero) appended."""
