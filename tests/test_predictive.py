@@ -120,6 +120,23 @@ def test_the_first_command_is_the_lqr_gain_where_no_constraint_is_active(setup):
     assert gaps[1] < 0.4 * gaps[0] and gaps[1] < 0.08 * abs(lqr), (gaps, lqr)
 
 
+def test_bad_controller_inputs_are_refused_naming_them(setup, model):
+    with pytest.raises(ValueError, match="no tail servo"):
+        PredictiveController(model, setup.trim.p, setup.riccati, setup.servo, MpcSettings())
+    ctrl = setup.controller()
+    with pytest.raises(ValueError, match="k = -1"):
+        ctrl.update(-1, setup.start_state())
+    with pytest.raises(ValueError, match="finite values"):
+        ctrl.update(0, setup.start_state()[:-1])
+    with pytest.raises(ValueError, match="cases"):
+        track_controller(setup, "mpc", cases=())
+    with pytest.raises(ValueError, match="duration"):
+        predictive_setup(setup.model, setup.trim, target_altitude=10.7, duration=3.0, schedule=setup.schedule)
+    with pytest.raises(ValueError, match="schedule"):
+        predictive_setup(setup.model, setup.trim, target_altitude=10.7, duration=2.5,
+                         schedule=oo.TailSchedule.constant(0.16))
+
+
 def test_the_jacobians_along_the_plan_and_at_the_iterate_agree_near_the_plan(setup):
     """Near the planned flight the two linearisations are nearly the same QP: their first commands agree (measured:
     3 % of the response to a 0.05 m/s error in w)."""

@@ -16,8 +16,8 @@ from .stages_trim import paper_trim
 
 __all__ = ["track_stage", "TRACK_TARGETS"]
 
-#: the predictive controller's targets: update time [s] (a wingbeat; its 95th percentile two)
-TRACK_TARGETS = {"median_s": 0.125, "p95_s": 0.25}
+#: the predictive controller's targets: update time in wingbeats (the median one, its 95th percentile two)
+TRACK_TARGETS = {"median_s": 1.0, "p95_s": 2.0}
 
 
 def _summary(res: ControllerTracking, plan_source: str) -> list[str]:
@@ -68,7 +68,8 @@ def track_stage(ctx: StudyContext, *, controller: str, settings: MpcSettings | N
         bar.close()
     data = res.to_json(histories=True)
     st = res.solve_time_s
-    data["targets"] = {k: {"value": st[k[:-2]], "target": v, "met": bool(st[k[:-2]] < v)}
+    T = setup.trim.period_s
+    data["targets"] = {k: {"value": st[k[:-2]], "target": v * T, "met": bool(st[k[:-2]] < v * T)}
                        for k, v in TRACK_TARGETS.items()} if controller == "mpc" else {}
     data["plan"] = {"start_altitude_m": start, "target_altitude_m": target, "duration_s": setup.duration,
                     "source": "planned here" if setup.plan is not None else "given"}

@@ -1,16 +1,18 @@
 """Nonlinear model predictive control of the tail: a receding-horizon optimal-control problem re-solved at
-every control update, as a real-time iteration (one Gauss-Newton SQP step per update, as acados does).
+every control update, as a real-time iteration (one SQP step per update, as acados does).
 
-At each update the horizon's ``N`` intervals are linearised about the previous solution shifted by one interval
-(exact derivatives of the RK4 map, :mod:`~ornithopter_ocp.control.predictive.prediction`), and the structured QP
+At each update the horizon's ``N`` intervals of the nonlinear model (RK4, :mod:`~ornithopter_ocp.control.predictive.
+prediction`) are evaluated along the previous solution shifted by one interval, and linearised there with their
+exact Jacobians either along the planned flight (the default: computed once before the flight, a multi-level
+iteration with frozen sensitivities) or at that iterate (the full Gauss-Newton step); the structured QP
 (:mod:`~ornithopter_ocp.control.predictive.qp`, HPIPM) with the measured state as its start gives the new
-trajectory; its first command is applied, held over the interval. ``iterations > 1`` takes more SQP steps per
-update (a converged solve when enough). The cost is the tracking LQR's, so the controller is the same optimal
-feedback where no constraint is active: the Bryson weights on the fed-back states and the altitude error's
-integral, the command's deviation from the plan, and the time-varying LQR's cost-to-go ``P(t_N)`` at the end of
-the horizon (:mod:`~ornithopter_ocp.control.stabilize.tracking_riccati`). What it adds are the constraints,
-which the LQR can only clip: the servo's travel, and its rate ``|u - s| / tau <= rate_limit`` (the servo's own
-model, :mod:`~ornithopter_ocp.vehicle.servo`), and the nonlinear prediction.
+trajectory, and its first command is applied, held over the interval. ``iterations > 1`` takes more SQP steps per
+update. The cost is the tracking LQR's: the Bryson weights on the fed-back states and the altitude error's
+integral, the command's deviation from the plan, and the time-varying LQR's cost-to-go ``P(t_N)`` at the end of the
+horizon (:mod:`~ornithopter_ocp.control.stabilize.tracking_riccati`); where no constraint is active the controller
+is that LQR held over each update, to first order in the update interval. What it adds are the constraints, which
+the LQR can only clip: the tail's band within the servo's travel, and the servo's rate ``|u - s| / tau <=
+rate_limit`` (the servo's own model, :mod:`~ornithopter_ocp.vehicle.servo`), and the nonlinear prediction.
 """
 
 from __future__ import annotations
@@ -49,9 +51,10 @@ class MpcSettings:
         Bryson weight of the rate asked of the servo, ``(u - s) / tau`` [rad/s] (None: no such cost, the tracking
         LQR's cost alone).
     jacobians : {"plan", "iterate"}
-        The dynamics' Jacobians in the QP: along the planned flight (computed once; the nonlinear map is
-        evaluated at the iterate, so the iterations still converge to the nonlinear problem's solution, a
-        multi-level iteration with frozen sensitivities), or at the iterate (the full Gauss-Newton step).
+        The dynamics' Jacobians in the QP: along the planned flight (computed once; the nonlinear map is evaluated
+        at the iterate, so a fixed point of the iterations satisfies the nonlinear model's dynamics, its optimality
+        that of the plan's linearisation: a multi-level iteration with frozen sensitivities), or at the iterate
+        (the full Gauss-Newton step).
 
     Examples
     --------
@@ -75,7 +78,7 @@ class MpcSettings:
             raise ValueError(f"MpcSettings.max_commanded_rate = {r!r}; expected a rate > 0 [rad/s] or None")
         for name, low in (("updates_per_beat", 2), ("horizon_beats", 1), ("substeps", 1), ("iterations", 1)):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
                 raise ValueError(f"MpcSettings.{name} = {v!r}; expected an integer >= {low}")
 
     @property
@@ -90,7 +93,7 @@ class MpcSettings:
                 "max_commanded_rate_rad_s": self.max_commanded_rate, "jacobians": self.jacobians,
                 "method": ("real-time iteration: one Gauss-Newton SQP step per update" if self.iterations == 1 else
                            f"{self.iterations} Gauss-Newton SQP steps per update") +
-                ", structured QP by HPIPM, warm-started from the shifted solution"}
+                ", structured QP by HPIPM, linearised about the shifted solution"}
 
 
 def plan_jacobians(model, p, riccati, settings: MpcSettings):
@@ -173,6 +176,14 @@ class PredictiveController:
 
     def __init__(self, model, p, riccati, servo, settings: MpcSettings, tail_range=None, jacobians=None) -> None:
         d = model.description
+        if "tail_pitch_servo" not in d.state_names:
+            raise ValueError("model has no tail servo state; expected with_servos(model) (the controller commands "
+                             "the servo)")
+        if not isinstance(settings, MpcSettings):
+            raise ValueError(f"settings is a {type(settings).__name__}; expected MpcSettings")
+        if riccati.integral != "z_E" or np.shape(riccati.X)[1:] != (model.nx,):
+            raise ValueError(f"riccati: integral {riccati.integral!r}, states {np.shape(riccati.X)[1:]}; expected the "
+                             f"altitude's integral 'z_E' and the model's {model.nx} states")
         self.model, self.p, self.ric, self.servo, self.s = model, np.asarray(p, float), riccati, servo, settings
         self.nx = model.nx + 1
         self.T = float(model.period_of(self.p))
@@ -181,12 +192,18 @@ class PredictiveController:
         stride = self.dt / half
         if abs(stride - round(stride)) > 1e-9:
             raise ValueError(f"the reference grid ({half:g} s) does not divide the control interval ({self.dt:g} s); "
-                             "expected steps_per_period a multiple of updates_per_beat")
+                             "expected 2 steps_per_period of the reference a multiple of updates_per_beat")
         self.stride = int(round(stride))
+        self.last_nodes = (riccati.t.size - 1) // self.stride
         N = settings.intervals
         self.F = horizon_function(model, dt=self.dt, substeps=settings.substeps, intervals=N)
         self.values = interval_value_function(model, dt=self.dt, substeps=settings.substeps, intervals=N)
+        if jacobians is not None and (np.shape(jacobians[0]) != (self.last_nodes, self.nx, self.nx)
+                                      or np.shape(jacobians[1]) != (self.last_nodes, self.nx, 1)):
+            raise ValueError(f"jacobians of shapes {np.shape(jacobians[0])}, {np.shape(jacobians[1])}; expected "
+                             f"plan_jacobians of this reference and settings ({self.last_nodes} intervals)")
         self._plan_jac = jacobians
+        self._next = 0
         self.servo_row = d.index("states", "tail_pitch_servo")
         self.iz = d.index("states", "z_E")
         self.qp = HorizonQp(nx=self.nx, intervals=N, servo_row=self.servo_row)
@@ -198,7 +215,6 @@ class PredictiveController:
         self.R = float(np.asarray(riccati.R).ravel()[0])
         mr = settings.max_commanded_rate  # Bryson: (u - s) / tau at its largest acceptable value costs as much as
         self.rate_weight = 0.0 if mr is None else 1.0 / (mr * servo.time_constant) ** 2  # a unit error
-        self.last_nodes = (riccati.t.size - 1) // self.stride
         lo, hi = (servo.lower, servo.upper) if tail_range is None else tail_range
         self.u_bounds = (max(lo, servo.lower), min(hi, servo.upper))
         self.xbar = self.ubar = None
@@ -235,15 +251,17 @@ class PredictiveController:
         return (np.asarray(xn, float).T, np.asarray(A, float).reshape(self.nx, N, self.nx).transpose(1, 0, 2),
                 np.asarray(B, float).T[:, :, None])
 
-    def start(self, x0) -> None:
-        """Initialise the trajectory guess at the reference from update 0, its start at ``x0``.
+    def start(self, x0, k: int = 0) -> None:
+        """Initialise the trajectory guess at the reference from update ``k``, its start at ``x0``.
 
         Parameters
         ----------
         x0 : array_like (nx,)
-            The state (with the integral) at t = 0.
+            The state (SI, radians; the altitude error's integral last [m s]) at update ``k``.
+        k : int
+            The update.
         """
-        r, v, _, _ = self._refs(0)
+        r, v, _, _ = self._refs(k)
         self.xbar, self.ubar = r.copy(), v.copy()
         self.xbar[0] = np.asarray(x0, float)
 
@@ -255,7 +273,8 @@ class PredictiveController:
         k : int
             The update's index.
         x : array_like (nx,)
-            The measured state, the altitude error's integral last.
+            The measured state (SI, radians: the model's states with the servo deflection), the altitude error's
+            integral last [m s].
 
         Returns
         -------
@@ -263,9 +282,14 @@ class PredictiveController:
             The tail command [rad].
         """
         tic = time.perf_counter()
-        x = np.asarray(x, float)
-        if self.xbar is None:
-            self.start(x)
+        x = np.asarray(x, float).ravel()
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise ValueError(f"k = {k!r}; expected an update index >= 0")
+        if x.size != self.nx or not np.all(np.isfinite(x)):
+            raise ValueError(f"x has {x.size} values; expected {self.nx} finite values (the states and the integral)")
+        if self.xbar is None or k != self._next:  # a new flight, or a jump: the guess restarts at the reference
+            self.start(x, k)
+        self._next = k + 1
         r, v, PN, zr = self._refs(k)
         N = self.s.intervals
         t0 = (k + np.arange(N)) * self.dt

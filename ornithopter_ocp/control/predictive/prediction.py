@@ -48,7 +48,8 @@ def interval_function(model, *, dt: float, substeps: int, control: str = "tail_p
     Returns
     -------
     ca.Function
-        Inputs ``x`` (nx + 1: the states and the altitude error's integral), ``u`` (1), ``t0`` [s], ``zr`` (2:
+        Inputs ``x`` (nx + 1: the states, SI and radians, and the altitude error's integral [m s]), ``u`` (1: the
+        command [rad]), ``t0`` [s], ``zr`` (2:
         the reference ``z_E`` at the interval's ends [m]), ``p``; outputs ``x_next``, ``A`` (nx + 1 square),
         ``B`` (nx + 1, 1).
 

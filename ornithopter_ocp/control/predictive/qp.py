@@ -10,14 +10,16 @@ Cost: ``sum_k dt [(x_k - r_k)' W (x_k - r_k) + R (u_k - v_k)^2] + (x_N - r_N)' P
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import casadi as ca
 import numpy as np
 
 __all__ = ["HorizonQp", "QpFailure"]
 
 #: HPIPM's options (its "balance" mode; tolerances below the controller's resolution)
-HPIPM_OPTIONS = {"mode": "balance", "iter_max": 40, "res_g_max": 1e-5, "res_b_max": 1e-7, "res_d_max": 1e-7,
-                 "res_m_max": 1e-7}
+HPIPM_OPTIONS = MappingProxyType({"mode": "balance", "iter_max": 40, "res_g_max": 1e-5, "res_b_max": 1e-7,
+                                  "res_d_max": 1e-7, "res_m_max": 1e-7})
 
 
 class QpFailure(RuntimeError):
@@ -101,15 +103,15 @@ class HorizonQp:
         Parameters
         ----------
         x0 : array_like (nx,)
-            The measured state.
+            The measured state (SI units, radians).
         A, B, c : ndarray (N, nx, nx), (N, nx, 1), (N, nx)
-            Linearised dynamics ``x_{k+1} = A_k x_k + B_k u_k + c_k``.
+            Linearised dynamics ``x_{k+1} = A_k x_k + B_k u_k + c_k`` (SI; B per radian).
         W : ndarray (N, nx, nx)
-            Stage weights of the state error.
+            Stage weights of the state error per second [1 / (SI unit^2 s)].
         R : float
-            Weight of the command error.
+            Weight of the command error per second [1 / (rad^2 s)].
         PN : ndarray (nx, nx)
-            Terminal weight.
+            Terminal weight [1 / SI unit^2].
         r : ndarray (N + 1, nx)
             State reference; ``v`` (N,) the command reference [rad].
         dt : float
@@ -119,17 +121,34 @@ class HorizonQp:
         e_max : float
             Largest ``|u - servo|`` [rad] (the servo's rate limit times its time constant).
         rate_weight : float
-            Weight of ``(u - servo)^2`` per second (the rate asked of the servo; 0: none).
+            Weight of ``(u - servo)^2`` per second [1 / (rad^2 s)] (the rate asked of the servo; 0: none).
 
         Raises
         ------
         QpFailure
             When HPIPM reports a failure.
         """
-        n, N = self.nx, self.N
         A, B, r, v = (np.asarray(a, float) for a in (A, B, r, v))
         # in deviations from the reference (d = x - r, e = u - v): the QP's numbers are of the order of the errors
         c = np.asarray(c, float) + np.einsum("kij,kj->ki", A, r[:-1]) + B[:, :, 0] * v[:, None] - r[1:]
+        off = v - r[:-1, self.servo_row]  # the reference's own command - deflection
+        a_vals = self._a_values(A, B)
+        h_vals, g = self._cost(W, R, PN, dt, rate_weight, off)
+        lba, uba, lbx, ubx = self._bounds(c, off, e_max, np.asarray(x0, float) - r[0], u_bounds, v)
+        ui = self._xi[:self.N] + self.nx
+        sol = self.solver(h=ca.DM(self.sp_h, h_vals), g=g, a=ca.DM(self.sp_a, a_vals), lba=lba, uba=uba, lbx=lbx,
+                          ubx=ubx)
+        st = self.solver.stats()
+        w = np.asarray(sol["x"], float).ravel()
+        if not st.get("success") or not np.all(np.isfinite(w)):
+            raise QpFailure(f"HPIPM status {st.get('return_status')!r} ({st.get('unified_return_status')}) after "
+                            f"{st.get('iter_count')} iterations")
+        X = np.stack([w[self._xi[k]:self._xi[k] + self.nx] for k in range(self.N + 1)]) + r
+        return X, w[ui] + v
+
+    def _a_values(self, A, B) -> np.ndarray:
+        """The constraint matrix's nonzeros: each stage's dynamics rows, then its ``u - s`` row."""
+        n, N = self.nx, self.N
         a_nz = np.empty(self._a_rows.size)
         blk = np.concatenate([-A, -B, np.ones((N, n, 1))], axis=2)
         per = n * (n + 2) + 2
@@ -138,44 +157,44 @@ class HorizonQp:
             a_nz[k * per + n * (n + 2):(k + 1) * per] = (1.0, -1.0)
         a_vals = np.empty_like(a_nz)
         a_vals[self._a_map] = a_nz
+        return a_vals
+
+    def _cost(self, W, R, PN, dt, rate_weight, off):
+        """The Hessian's nonzeros and the gradient (in deviations: only the rate cost has a linear term)."""
+        n, N = self.nx, self.N
         g = np.zeros(self.nv)
-        off = v - r[:-1, self.servo_row]  # the reference's own command - deflection
         h_blocks = []
         for k in range(N + 1):
             Wk = 2.0 * (dt * np.asarray(W[k], float) if k < N else np.asarray(PN, float)) + self.reg * np.eye(n)
-            if k < N:
-                blkh = np.zeros((n + 1, n + 1))
-                blkh[:n, :n] = Wk
-                blkh[n, n] = 2.0 * dt * R
-                if rate_weight:  # (e - d_s + off)^2: the commanded servo error
-                    js, wr = self.servo_row, 2.0 * dt * rate_weight
-                    blkh[n, n] += wr
-                    blkh[js, js] += wr
-                    blkh[n, js] -= wr
-                    blkh[js, n] -= wr
-                    g[self._xi[k] + n] += wr * off[k]
-                    g[self._xi[k] + js] -= wr * off[k]
-                h_blocks.append(blkh.ravel())
-            else:
+            if k == N:
                 h_blocks.append(Wk.ravel())
+                continue
+            blkh = np.zeros((n + 1, n + 1))
+            blkh[:n, :n] = Wk
+            blkh[n, n] = 2.0 * dt * R
+            if rate_weight:  # (e - d_s + off)^2: the commanded servo error
+                js, wr = self.servo_row, 2.0 * dt * rate_weight
+                blkh[n, n] += wr
+                blkh[js, js] += wr
+                blkh[n, js] -= wr
+                blkh[js, n] -= wr
+                g[self._xi[k] + n] += wr * off[k]
+                g[self._xi[k] + js] -= wr * off[k]
+            h_blocks.append(blkh.ravel())
         h_vals = np.empty(self._h_rows.size)
         h_vals[self._h_map] = np.concatenate(h_blocks)
-        lba = np.zeros(self.nc)
-        uba = np.zeros(self.nc)
+        return h_vals, g
+
+    def _bounds(self, c, off, e_max, d0, u_bounds, v):
+        """The dynamics' right-hand sides, the rate rows' bounds, the start and the command's travel."""
+        n, N = self.nx, self.N
+        lba, uba = np.zeros(self.nc), np.zeros(self.nc)
         for k in range(N):
             o = k * (n + 1)
             lba[o:o + n] = uba[o:o + n] = c[k]
             lba[o + n], uba[o + n] = -e_max - off[k], e_max - off[k]
         lbx, ubx = np.full(self.nv, -np.inf), np.full(self.nv, np.inf)
-        lbx[:n] = ubx[:n] = np.asarray(x0, float) - r[0]
+        lbx[:n] = ubx[:n] = d0
         ui = self._xi[:N] + n
         lbx[ui], ubx[ui] = u_bounds[0] - v, u_bounds[1] - v
-        sol = self.solver(h=ca.DM(self.sp_h, h_vals), g=g, a=ca.DM(self.sp_a, a_vals), lba=lba, uba=uba, lbx=lbx,
-                          ubx=ubx)
-        st = self.solver.stats()
-        w = np.asarray(sol["x"], float).ravel()
-        if not st.get("success") or not np.all(np.isfinite(w)):
-            raise QpFailure(f"HPIPM status {st.get('return_status')!r} ({st.get('unified_return_status')}) after "
-                            f"{st.get('iter_count')} iterations")
-        X = np.stack([w[self._xi[k]:self._xi[k] + n] for k in range(N + 1)]) + r
-        return X, w[ui] + v
+        return lba, uba, lbx, ubx

@@ -19,7 +19,7 @@ from ..planner.planner import plan_altitude_change
 from ..stabilize.lqr import periodic_lqr
 from ..stabilize.stabilization import tracking_weights, with_servo_weights
 from ..stabilize.track import TRACKING_INTEGRAL, TRACKING_STATES
-from ..stabilize.tracking_riccati import tracking_riccati
+from ..stabilize.tracking_riccati import check_schedule, tracking_riccati
 from .controller import MpcSettings, PredictiveController, plan_jacobians
 
 __all__ = ["PredictiveSetup", "predictive_setup", "STEPS_PER_PERIOD"]
@@ -161,13 +161,19 @@ def predictive_setup(model, trim, *, target_altitude: float, duration: float, sc
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise ValueError(f"{name} = {v!r}; expected a finite number (SI)")
     settings = settings if settings is not None else MpcSettings()
+    if not isinstance(settings, MpcSettings):
+        raise ValueError(f"settings is a {type(settings).__name__}; expected MpcSettings")
     if STEPS_PER_PERIOD % settings.updates_per_beat:
         raise ValueError(f"MpcSettings.updates_per_beat = {settings.updates_per_beat}; expected a divisor of "
                          f"{STEPS_PER_PERIOD}")
     if not model.options.get("servos"):
         model, trim = servo_trim(model, trim)
     plan = None
-    if schedule is None:
+    if schedule is not None:
+        H = check_schedule(schedule, trim.period_s)
+        if abs(H - duration) > 1e-9 * max(1.0, duration):
+            raise ValueError(f"duration = {duration!r} s with a schedule of {H:g} s; expected the schedule's length")
+    else:
         plan = plan_altitude_change(model, trim, target_altitude=target_altitude, duration=duration,
                                     progress=progress)
         schedule = plan.schedule()

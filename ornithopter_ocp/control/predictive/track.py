@@ -187,11 +187,12 @@ def _fly_mpc(setup: PredictiveSetup, case: TrackingCase, plants: dict):
             xs.append(x)
             us.append(u)
             guard.check()
-    X, u = np.array(xs), np.array(us + [ctrl.update(K, x)])
+    X, u = np.array(xs), np.array(us + us[-1:])  # the last command held to the end (no update after it)
     t = ctrl.dt * np.arange(K + 1)
+    rate = np.abs(u - X[:, js]) / setup.servo.time_constant
     flight = CaseFlight(case=case, t=t, altitude=-X[:, iz], altitude_reference=setup.reference_altitude(t),
-                        command=u, deflection=X[:, js], tail_rate=np.abs(u - X[:, js]) / setup.servo.time_constant)
-    return flight, ctrl.times[:-1], ctrl.failures
+                        command=u, deflection=X[:, js], tail_rate=rate)
+    return flight, ctrl.times, ctrl.failures
 
 
 def _fly_lqr(setup: PredictiveSetup, law, case: TrackingCase, plants: dict):
@@ -249,6 +250,9 @@ def track_controller(setup: PredictiveSetup, controller: str, *, cases=None, pro
         raise ValueError(f"controller = {controller!r}; expected one of {list(CONTROLLERS)}")
     if cases is None:
         cases = default_cases(0.10, 0.005, Gust(1.0, 0.5, 1.0))
+    cases = tuple(cases)
+    if not cases or not all(isinstance(c, TrackingCase) for c in cases):
+        raise ValueError(f"cases = {cases!r}; expected one or more TrackingCase")
     plants: dict = {}
     flights, times, failures = [], [], 0
     law = None

@@ -18,7 +18,7 @@ import numpy as np
 from ...analysis.simulate import simulate_cvodes
 from .linear import augment_lqr
 
-__all__ = ["TrackingRiccati", "tracking_riccati"]
+__all__ = ["TrackingRiccati", "tracking_riccati", "check_schedule"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -75,8 +75,24 @@ class TrackingRiccati:
     integral: str | None
 
 
-def _check_schedule(schedule, period: float) -> float:
-    H = float(schedule.times[-1]) if schedule.kind == "linear" else None
+def check_schedule(schedule, period: float) -> float:
+    """The length [s] of a linear tail schedule over whole wingbeats from t = 0 (else a ValueError).
+
+    Parameters
+    ----------
+    schedule : TailSchedule
+        The plan.
+    period : float
+        The wingbeat [s].
+
+    Examples
+    --------
+    >>> import ornithopter_ocp as oo
+    >>> from ornithopter_ocp.control.stabilize.tracking_riccati import check_schedule
+    >>> check_schedule(oo.TailSchedule.linear([0.0, 0.25], [0.16, 0.16]), 0.125)
+    0.25
+    """
+    H = float(schedule.times[-1]) if getattr(schedule, "kind", None) == "linear" else None
     if H is None or abs(H / period - round(H / period)) > 1e-9 or round(H / period) < 1:
         raise ValueError("schedule: expected a linear tail schedule over whole wingbeats from t = 0 "
                          f"(got kind {schedule.kind!r}, end {H!r} s, wingbeat {period:g} s)")
@@ -87,7 +103,8 @@ def _linearisation(model, trim, th, X, dl, rows, ic):
     d = model.description
     u = np.zeros((len(d.controls), th.size))
     u[ic] = dl
-    _, A, B = model.compiled_jacobian().function.map(th.size)(th, X.T, u, trim.p)
+    jac = model.compiled_jacobian().function.map("tracking_jacobians", "serial", th.size, [3], [])
+    _, A, B = jac(th, X.T, u, trim.p)
     A = np.asarray(A, float).reshape(model.nx, th.size, model.nx).transpose(1, 0, 2)[:, rows][:, :, rows]
     B = np.asarray(B, float).reshape(model.nx, th.size, len(d.controls)).transpose(1, 0, 2)[:, rows][:, :, [ic]]
     return A, B
@@ -136,7 +153,7 @@ def tracking_riccati(model, trim, schedule, terminal, *, weights, steps_per_peri
     ...                        states=TRACKING_STATES, integral="z_E")
     """
     d = model.description
-    H = _check_schedule(schedule, trim.period_s)
+    H = check_schedule(schedule, trim.period_s)
     if tuple(terminal.states) != tuple(states) or terminal.integral != integral:
         raise ValueError(f"terminal LQR states {list(terminal.states)} (integral {terminal.integral!r}); expected "
                          f"{list(states)} (integral {integral!r})")
