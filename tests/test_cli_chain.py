@@ -227,7 +227,7 @@ def test_track_starts_from_the_trim_file_and_refuses_bad_settings(trim_file, tmp
     assert main(["track", "--out", str(tmp_path), "--updates-per-beat", "5"]) == 2
     assert "--updates-per-beat 5; expected a divisor of 64" in capsys.readouterr().err
     assert main(["track", "--out", str(tmp_path), "--sqp-iterations", "0"]) == 2
-    assert "iterations = 0" in capsys.readouterr().err
+    assert "--sqp-iterations = 0; expected an integer >= 1" in capsys.readouterr().err
 
 
 @pytest.mark.slow

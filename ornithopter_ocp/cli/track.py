@@ -15,6 +15,9 @@ from .trims import given_trim, note_lines
 __all__ = ["add_track_command", "TRACK_HANDLERS"]
 
 _MPC = MpcSettings()
+#: the settings' fields and their flags
+_FLAGS = {"updates_per_beat": "--updates-per-beat", "horizon_beats": "--horizon-beats", "substeps": "--substeps",
+          "iterations": "--sqp-iterations", "max_commanded_rate": "--max-commanded-rate", "jacobians": "--jacobians"}
 
 
 def add_track_command(sub, fmt, common, trim_file) -> None:
@@ -49,9 +52,15 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
 
 def _cmd_track(args) -> int:
     """``ornithopter-ocp track`` (0: every check passed, 2: a check failed)."""
-    settings = MpcSettings(updates_per_beat=args.updates_per_beat, horizon_beats=args.horizon_beats,
-                           substeps=args.substeps, iterations=args.sqp_iterations,
-                           max_commanded_rate=args.max_commanded_rate, jacobians=args.jacobians)  # before the trim
+    try:  # before the trim; the error names the flag
+        settings = MpcSettings(updates_per_beat=args.updates_per_beat, horizon_beats=args.horizon_beats,
+                               substeps=args.substeps, iterations=args.sqp_iterations,
+                               max_commanded_rate=args.max_commanded_rate, jacobians=args.jacobians)
+    except ValueError as exc:
+        msg = str(exc)
+        for field, flag in _FLAGS.items():
+            msg = msg.replace(f"MpcSettings.{field}", flag)
+        raise ValueError(msg) from None
     if STEPS_PER_PERIOD % settings.updates_per_beat:
         raise ValueError(f"--updates-per-beat {settings.updates_per_beat}; expected a divisor of {STEPS_PER_PERIOD} "
                          "(the reference's RK4 steps per wingbeat)")
