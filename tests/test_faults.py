@@ -275,3 +275,28 @@ def test_a_scheduler_lost_mid_study_is_one_error_and_keeps_the_finished_chunks()
     threading.Thread(target=lambda: (time.sleep(2.0), cluster.close()), daemon=True).start()
     with pytest.raises(executor.SchedulerError, match="lost the Dask scheduler with 2 chunk"):
         executor.run_chunks(spec, {0: [0], 1: [1]}, lambda n, r: None, scheduler=cluster.scheduler_address)
+
+
+def test_casadis_report_of_a_caught_interrupt_is_dropped_and_the_rest_kept(capsys):
+    """After a Ctrl-C inside a guard, the line CasADi writes about the KeyboardInterrupt it caught is dropped (the
+    command says 'interrupted' once); other output, CasADi's too, passes."""
+    import os
+    import signal
+    import sys
+    import time
+
+    from ornithopter_ocp.core.interrupts import interruptible
+
+    with pytest.raises(KeyboardInterrupt):
+        with interruptible():
+            try:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(1.0)  # the handler runs here
+            except KeyboardInterrupt:  # what CasADi does inside IPOPT, then reports it
+                sys.stderr.write("CasADi - 2026-12-24 11:21:12 WARNING(\"KeyboardInterruptException\") ")
+                sys.stderr.write("[.../casadi/interfaces/ipopt/ipopt_nlp.cpp:196]\n")
+                sys.stderr.write("CasADi - another warning\nplain text\n")
+    err = capsys.readouterr().err
+    assert "KeyboardInterruptException" not in err
+    assert "CasADi - another warning\n" in err and "plain text\n" in err
+    assert not type(sys.stderr).__name__.startswith("_Interrupt")

@@ -161,6 +161,7 @@ def test_the_servo_rate_is_a_constraint(setup):
     assert abs(ctrl.update(0, x) - s) <= slow.linear_error * (1 + 1e-6)
 
 
+@pytest.mark.slow  # about 16 s
 def test_model_error_and_a_gust_are_tracked_no_worse_than_by_the_lqr(setup):
     """On the heavier vehicle and through the gust, the predictive controller's final altitude error is the
     time-varying LQR's or better (to 1 % and the plan's own 1 mm: on this short plan the gust's recovery is still

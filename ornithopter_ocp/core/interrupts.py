@@ -4,7 +4,9 @@ CasADi catches ``KeyboardInterrupt`` inside IPOPT and CVODES: IPOPT then returns
 ``NonIpopt_Exception_Thrown`` and CVODES raises a ``RuntimeError``, so a caller that only looks at
 the status would record an interrupted solve as a failure and try its next strategy. Every call into
 a CasADi solver runs inside :func:`interruptible`, which notes a SIGINT and re-raises it as
-``KeyboardInterrupt`` as soon as the solver returns.
+``KeyboardInterrupt`` as soon as the solver returns. Once a Ctrl-C has arrived, CasADi's report of the
+``KeyboardInterruptException`` it caught (one warning line on ``sys.stderr``) is dropped until the guard ends: the
+user pressed the key and is told so once, by the command.
 """
 
 from __future__ import annotations
@@ -31,6 +33,37 @@ class InterruptState:
             raise KeyboardInterrupt
 
 
+class _InterruptReportDropped:
+    """``sys.stderr`` after a Ctrl-C: a line from CasADi that reports the ``KeyboardInterrupt`` it caught is
+    dropped; everything else passes (a line that starts with ``CasADi - `` is held until it ends, to be judged)."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+        self._held = ""
+
+    def write(self, text: str) -> int:
+        if not (self._held or text.startswith("CasADi - ")):
+            return self.stream.write(text)
+        self._held += text
+        while "\n" in self._held:
+            line, _, self._held = self._held.partition("\n")
+            if "KeyboardInterrupt" not in line:
+                self.stream.write(line + "\n")
+            if self._held and not self._held.startswith("CasADi - "):
+                self.stream.write(self._held)
+                self._held = ""
+        return len(text)
+
+    def flush(self) -> None:
+        if self._held and "KeyboardInterrupt" not in self._held:
+            self.stream.write(self._held)
+        self._held = ""
+        self.stream.flush()
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
 @contextmanager
 def interruptible():
     """Run a block that calls into CasADi; a Ctrl-C inside it ends as ``KeyboardInterrupt``.
@@ -53,10 +86,15 @@ def interruptible():
     if outer is not None and outer.hit:  # interrupted already (and swallowed on the way): stop before more work
         raise KeyboardInterrupt
 
+    installed = []
+
     def handler(signum, frame):
         state.hit = True
         if outer is not None:
             outer.hit = True
+        if not isinstance(sys.stderr, _InterruptReportDropped):
+            sys.stderr = _InterruptReportDropped(sys.stderr)
+            installed.append(sys.stderr)
         raise KeyboardInterrupt
 
     handler.interrupt_state = state
@@ -72,6 +110,9 @@ def interruptible():
         raise
     finally:
         signal.signal(signal.SIGINT, previous)
+        if installed and sys.stderr is installed[0]:
+            sys.stderr.flush()
+            sys.stderr = installed[0].stream
     state.check()
 
 
