@@ -287,15 +287,19 @@ def test_casadis_report_of_a_caught_interrupt_is_dropped_and_the_rest_kept(capsy
 
     from ornithopter_ocp.core.interrupts import interruptible
 
-    with pytest.raises(KeyboardInterrupt):
-        with interruptible():
-            try:
-                os.kill(os.getpid(), signal.SIGINT)
-                time.sleep(1.0)  # the handler runs here
-            except KeyboardInterrupt:  # what CasADi does inside IPOPT, then reports it
-                sys.stderr.write("CasADi - 2026-12-24 11:21:12 WARNING(\"KeyboardInterruptException\") ")
-                sys.stderr.write("[.../casadi/interfaces/ipopt/ipopt_nlp.cpp:196]\n")
-                sys.stderr.write("CasADi - another warning\nplain text\n")
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # also under nohup (SIGINT ignored)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with interruptible():
+                try:
+                    os.kill(os.getpid(), signal.SIGINT)
+                    time.sleep(1.0)  # the handler runs here
+                except KeyboardInterrupt:  # what CasADi does inside IPOPT, then reports it
+                    sys.stderr.write("CasADi - 2026-12-24 11:21:12 WARNING(\"KeyboardInterruptException\") ")
+                    sys.stderr.write("[.../casadi/interfaces/ipopt/ipopt_nlp.cpp:196]\n")
+                    sys.stderr.write("CasADi - another warning\nplain text\n")
+    finally:
+        signal.signal(signal.SIGINT, previous)
     err = capsys.readouterr().err
     assert "KeyboardInterruptException" not in err
     assert "CasADi - another warning\n" in err and "plain text\n" in err
