@@ -63,7 +63,8 @@ def test_trim_file_names_its_vehicle_and_checksum(trim_file, tmp_path, capsys, m
     monkeypatch.setattr(cli_trims, "replay", replay)
     with pytest.raises(Stop):
         main(["levelup", "--out", str(tmp_path), "--trim", str(stdout)])
-    assert np.array_equal(seen["trim"].x0, d["x0"])
+    full = json.loads(stdout.read_text())["x0"]  # full precision; the file has 8 digits
+    assert np.allclose(seen["trim"].x0, full, rtol=1e-10, atol=1e-12) and np.allclose(d["x0"], full, rtol=1e-7)
 
 
 def test_modes_from_the_trim_file_is_the_same_and_trims_nothing(trim_file, tmp_path, capsys, cold_trims):
@@ -76,8 +77,8 @@ def test_modes_from_the_trim_file_is_the_same_and_trims_nothing(trim_file, tmp_p
     assert chained["trim_file"] == str(trim_file) and chained["case"] == "paper"
     for a, b in zip(direct["modes"], chained["modes"]):
         assert a["label"] == b["label"]
-        assert np.allclose(a["multiplier"], b["multiplier"], rtol=1e-12, atol=1e-14)
-    assert np.allclose(direct["trim"]["x0"], chained["trim"]["x0"], rtol=1e-13, atol=1e-15)
+        assert np.allclose(a["multiplier"], b["multiplier"], rtol=1e-9, atol=1e-12)  # the polished orbit: 1e-11
+    assert np.allclose(direct["trim"]["x0"], chained["trim"]["x0"], rtol=1e-10, atol=1e-12)
 
 
 def _refusal(args, capsys) -> str:
@@ -132,7 +133,7 @@ def test_levelup_starts_from_the_trim_file(trim_file, tmp_path, monkeypatch, col
     with pytest.raises(Stop):
         main(["levelup", "--out", str(tmp_path), "--trim", str(trim_file)])
     d = json.loads(trim_file.read_text())
-    assert not cold_trims and np.array_equal(seen["trim"].x0, d["x0"])
+    assert not cold_trims and np.allclose(seen["trim"].x0, d["x0"], rtol=1e-7)  # the file's orbit, polished
     with pytest.raises(Stop):  # the scenario's climb from another start altitude
         main(["levelup", "--out", str(tmp_path), "--start-altitude", "20"])
     scen = load_scenario()

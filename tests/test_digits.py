@@ -84,18 +84,32 @@ def test_the_hash_recorded_is_that_of_the_rounded_file(tmp_path):
 def test_a_trim_files_checksum_is_the_same_at_full_precision_and_as_written():
     full = {"type": "TrimResult", "x0": [8.013456789123456, 1e-26], "periodicity_residual": 3.1e-10,
             "mean_power_W": 2.978158250144361}
-    written = json.loads(stable_json(full, exact_orbits=True)[0])  # as the trim command writes trim_<case>.json
+    written = json.loads(stable_json(full, trim_file=True)[0])  # as the trim command writes trim_<case>.json
     assert written != full and trim_file_checksum(written) == trim_file_checksum(full)
 
 
-def test_a_trim_file_keeps_its_orbits_solution_at_full_precision():
-    orbit = {"type": "PeriodicOrbit", "x0": [8.013456789123456, 1e-26], "p": [4.347107049012742], "period_s": 0.125,
+def test_a_trim_file_keeps_its_inputs_as_given_and_rounds_its_solution():
+    names = ["frequency", "twist_phase", "tail_pitch"]
+    orbit = {"type": "PeriodicOrbit", "x0": [8.013456789123456, 1e-26], "p": [8.000000478058649, 4.347107049012742,
+             0.16755163389546535], "param_names": names, "period_s": 0.12499999253033406,
              "orbit": {"X": [[0.1234567890123456]], "t_s": [0.0]}, "record": {"residuals": {"start": 3e-27}},
              "means": {"airspeed": 8.000000000012345}}
-    trim = {"type": "TrimResult", "orbit_record": orbit, "x0": orbit["x0"]}
-    kept = json.loads(stable_json(trim, exact_orbits=True)[0])
-    assert kept["orbit_record"]["x0"] == orbit["x0"] and kept["orbit_record"]["p"] == orbit["p"]
-    assert kept["orbit_record"]["orbit"] == orbit["orbit"]
-    assert kept["orbit_record"]["record"]["residuals"]["start"] == FLOOR and kept["x0"] == orbit["x0"]
-    assert kept["orbit_record"]["means"]["airspeed"] == 8.0
-    assert json.loads(stable_json(trim)[0])["orbit_record"]["x0"] == [8.0134568, 0.0]  # not a trim file
+    trim = {"type": "TrimResult", "orbit_record": orbit, "x0": orbit["x0"], "free": ["tail_pitch", "frequency"],
+            "targets": {"mean_airspeed": 7.123456789012345}, "param_names": names[:2], "p": orbit["p"][:2],
+            "parameters": dict(zip(names[:2], orbit["p"][:2])), "u": orbit["p"][2],
+            "controls": {"tail_pitch": orbit["p"][2]}}
+    kept = json.loads(stable_json(trim, trim_file=True)[0])
+    rec = kept["orbit_record"]
+    # the inputs as given: the fixed parameter (twist phase) and the targets
+    assert rec["p"] == [8.0000005, 4.347107049012742, 0.16755163] and kept["p"] == [8.0000005, 4.347107049012742]
+    assert kept["parameters"] == {"frequency": 8.0000005, "twist_phase": 4.347107049012742}
+    assert kept["targets"] == trim["targets"]
+    # the solved values rounded: the free quantities, the orbit, the period, the start
+    assert kept["u"] == kept["controls"]["tail_pitch"] == 0.16755163 and rec["period_s"] == 0.12499999
+    assert rec["x0"] == kept["x0"] == [8.0134568, 0.0] and rec["orbit"]["X"] == [[0.12345679]]
+    assert rec["record"]["residuals"]["start"] == FLOOR and rec["means"]["airspeed"] == 8.0
+    fixed_tail = dict(trim, free=["frequency"])
+    assert json.loads(stable_json(fixed_tail, trim_file=True)[0])["u"] == orbit["p"][2]
+    assert json.loads(stable_json(trim)[0])["targets"] == {"mean_airspeed": 7.1234568}  # not a trim file
+    once = json.loads(stable_json(trim, trim_file=True)[0])
+    assert json.loads(stable_json(once, trim_file=True)[0]) == once  # idempotent

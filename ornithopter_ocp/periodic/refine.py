@@ -19,7 +19,7 @@ from .bvp import BvpSolution, NodeGuess, PeriodicBVP
 from .collocation import Mesh
 from .reintegrate import Reintegrator
 
-__all__ = ["ProblemCache", "RefinedSolution", "solve_verified", "PERIODICITY_TOL"]
+__all__ = ["ProblemCache", "RefinedSolution", "solve_verified", "solve_once", "PERIODICITY_TOL"]
 
 #: default tolerance of the periodicity residual under independent re-integration
 PERIODICITY_TOL = 1e-8
@@ -98,8 +98,27 @@ def _phase(problem: PeriodicBVP, z_ref: np.ndarray):
     return problem.phase_condition(z_ref[:problem.nw]) if problem.free_period else None
 
 
-def _solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: float,
-                fallback: bool = True) -> BvpSolution:
+def solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: float,
+               fallback: bool = True) -> BvpSolution:
+    """One solve of ``problem`` from ``guess`` (no verification, no refinement).
+
+    Parameters
+    ----------
+    problem : PeriodicBVP
+        The built problem (its mesh, free quantities, targets).
+    guess : NodeGuess
+        The start (interpolated onto the problem's mesh unless its decision vector matches).
+    p : array_like
+        Every parameter (the free ones: starting values).
+    targets : sequence of float
+        One value per target of the problem (SI).
+    start : array_like or None
+        Start values of the cyclic states.
+    tol : float
+        Residual tolerance of Newton's method.
+    fallback : bool
+        Let a square problem fall back to IPOPT when Newton's method does not converge.
+    """
     z0 = problem.guess_vector(guess)
     par = problem.par_vector(p, targets, start, phase=_phase(problem, z0))
     return problem.solve(z0, par, tol=tol, fallback=fallback)
@@ -168,7 +187,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     if coarse is not None and guess.mesh is None and coarse != mesh:
         prob = cache.problem(coarse, **kw)
         t_build += cache.build_time(prob)
-        sol = _solve_once(prob, current, p, tvals, start, newton_tol, fallback)
+        sol = solve_once(prob, current, p, tvals, start, newton_tol, fallback)
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(coarse)
         if sol.converged:
@@ -177,7 +196,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     while True:
         prob = cache.problem(m, **kw)
         t_build += cache.build_time(prob)
-        sol = _solve_once(prob, current, p, tvals, start, newton_tol, fallback)
+        sol = solve_once(prob, current, p, tvals, start, newton_tol, fallback)
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(m)
         sols.append(sol)

@@ -239,20 +239,37 @@ def plot_mode_shapes(result, ax=None):
     return fig
 
 
+def _snap(x: float, up: bool) -> float:
+    """The nearest of 1, 2, 5 x 10^n above (``up``) or below ``x`` > 0 (an axis limit that a last-digit change of the
+    data does not move)."""
+    e = math.floor(math.log10(x))
+    steps = [m * 10.0 ** k for k in (e - 1, e, e + 1) for m in (1.0, 2.0, 5.0)]
+    return min(v for v in steps if v >= x) if up else max(v for v in steps if v <= x)
+
+
 def plot_mode_growth(result, ax=None):
-    """Perturbation responses: the modal component of a nonlinear flight once per period, against |mu|^k."""
+    """Perturbation responses: the modal component of a nonlinear flight once per period, against |mu|^k.
+
+    The flown amplitudes are drawn to 3 significant digits and the simulated growth is written to 3 decimals (a
+    flight's adaptive steps move them in later digits from one machine to another), and the axis limits snap to
+    1-2-5 values, so that the figure is the same wherever it is drawn.
+    """
     fig, ax = new_axes(ax)
-    shown = False
+    shown = []
     for m in result.modes:
         if not m.simulated_amplitude:
             continue
-        shown = True
-        k = np.arange(len(m.simulated_amplitude))
-        line, = ax.semilogy(k, m.simulated_amplitude, "o", label=f"{m.label}: simulated")
-        ax.semilogy(k, abs(m.multiplier) ** k, "-", color=line.get_color(),
-                    label=f"|mu|^k, |mu| = {abs(m.multiplier):.5f} (sim {m.growth_per_period_simulated:.5f})")
+        amp = np.array([float(f"{a:.3g}") for a in m.simulated_amplitude])
+        k = np.arange(amp.size)
+        line, = ax.semilogy(k, amp, "o", label=f"{m.label}: simulated")
+        model = abs(m.multiplier) ** k
+        ax.semilogy(k, model, "-", color=line.get_color(),
+                    label=f"|mu|^k, |mu| = {abs(m.multiplier):.5f} (sim {m.growth_per_period_simulated:.3f})")
+        shown.extend([*amp[amp > 0], *model[model > 0]])
     if not shown:
         ax.text(0.5, 0.5, "growth check not run (verify=False)", ha="center", transform=ax.transAxes)
+    else:
+        ax.set_ylim(_snap(min(shown) / 1.1, up=False), _snap(max(shown) * 1.1, up=True))
     ax.set_xlabel("wingbeats k [-]")
     ax.set_ylabel("modal amplitude / initial [-]")
     ax.set_title("nonlinear flight from the perturbed trim orbit")

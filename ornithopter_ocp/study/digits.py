@@ -17,11 +17,12 @@ the digits above that noise, so that a rerun leaves the tracked files byte for b
   (:data:`CHECK_KEYS`): its power-of-ten bound at any size (at least :data:`FLOOR`); a message's
   ``value <= tolerance`` shows the same bound;
 * a tolerance or another stated constant (:data:`EXACT_KEYS`) is written as given;
-* in a trim file (``exact_orbits``), the solution of each periodic orbit (:data:`ORBIT_KEYS` of a ``PeriodicOrbit``
-  and of a ``TrimResult``: its initial state, parameters, controls, period and states) is written at full precision: a later stage (or ``--trim
-  FILE``) analyses the orbit read back, and its cross-checks need it to about 1e-12, more digits than another
-  machine reproduces (rounded to 8 digits the growth check failed). These arrays are the tracked text that can
-  still differ in its last digits on another machine.
+* in a trim file (``trim_file``), a trim's inputs are written as given: its targets, the parameters and controls
+  that it did not solve for (the vehicle's and the scenario's values). Its solved values (the orbit's nodes, the free quantities, the period, the start
+  position) round as every number does, and a
+  trim read back is solved again from them (:func:`~ornithopter_ocp.analysis.trim_polish.polish_trim`: its
+  cross-checks need the orbit to about 1e-12, more digits than another machine reproduces), which restores the
+  orbit the file was written from.
 
 The rounding is idempotent (a rounded file rounds to itself), so a file read back and written again, or checked
 against a checksum of its rounded content, is unchanged. The library's ``to_json()`` in memory keeps full precision;
@@ -35,7 +36,8 @@ import re
 from typing import Any
 
 __all__ = ["DIGITS", "COARSE_DIGITS", "RESOLUTION", "NOISE", "FLOOR", "BOUND_KEYS", "COARSE_KEYS", "EXACT_KEYS",
-           "CHECK_KEYS", "ORBIT_KEYS", "round_float", "round_bound", "round_text", "round_value", "round_for_file", "format_float"]
+           "CHECK_KEYS", "round_float", "round_bound", "round_text", "round_value", "round_for_file", "trim_inputs",
+           "format_float"]
 
 #: significant digits of a number in a tracked file
 DIGITS = 8
@@ -55,8 +57,6 @@ BOUND_KEYS = ("residual", "defect", "error", "agreement", "violation", "drift", 
 COARSE_KEYS = ("simulated", "fd_", "monodromy_sensitivity")
 #: key parts that name a measure written as its power-of-ten bound at any size
 CHECK_KEYS = ("growth_error",)
-#: the keys of a ``PeriodicOrbit`` or a ``TrimResult`` written at full precision in a trim file
-ORBIT_KEYS = ("x0", "p", "u", "period_s", "orbit")
 #: key parts that name a stated constant, written as given
 EXACT_KEYS = ("tolerance", "tol", "rtol", "atol", "perturbation")
 
@@ -155,7 +155,7 @@ def round_value(x: Any, key: str) -> Any:
     return round_for_file({key: x})[key]
 
 
-def round_for_file(data: Any, kind: str = "number", *, exact_orbits: bool = False) -> Any:
+def round_for_file(data: Any, kind: str = "number", *, trim_file: bool = False) -> Any:
     """A JSON-ready object (:func:`~ornithopter_ocp.core.io.to_jsonable`) with every float rounded for a tracked file.
 
     Parameters
@@ -166,20 +166,18 @@ def round_for_file(data: Any, kind: str = "number", *, exact_orbits: bool = Fals
         How the floats of ``data`` are rounded: ``"number"``, ``"coarse"``, ``"bound"``, ``"check"`` or ``"exact"``;
         a dict key naming another kind (:data:`BOUND_KEYS`, :data:`COARSE_KEYS`, :data:`EXACT_KEYS`) sets it for its
         value.
-    exact_orbits : bool
-        Write the :data:`ORBIT_KEYS` of every ``PeriodicOrbit`` and ``TrimResult`` at full precision (a trim file).
+    trim_file : bool
+        A trim file: every ``TrimResult`` keeps its inputs as given (:func:`trim_inputs`).
     """
     if isinstance(data, dict):
         check = "tolerance" in data and "value" in data  # a check: its value is an accuracy measure
-        orbit = exact_orbits and data.get("type") in ("PeriodicOrbit", "TrimResult")
 
         def kind_of(k):
-            if orbit and k in ORBIT_KEYS:
-                return "exact"
             return "check" if check and k == "value" else _kind(str(k), kind)
-        return {k: round_for_file(v, kind_of(k), exact_orbits=exact_orbits) for k, v in data.items()}
+        out = {k: round_for_file(v, kind_of(k), trim_file=trim_file) for k, v in data.items()}
+        return trim_inputs(data, out) if trim_file and data.get("type") == "TrimResult" else out
     if isinstance(data, list):
-        return [round_for_file(v, kind, exact_orbits=exact_orbits) for v in data]
+        return [round_for_file(v, kind, trim_file=trim_file) for v in data]
     if isinstance(data, float) and not isinstance(data, bool):
         if kind == "exact":
             return data
@@ -189,3 +187,46 @@ def round_for_file(data: Any, kind: str = "number", *, exact_orbits: bool = Fals
     if isinstance(data, str):
         return round_text(data)
     return data
+
+
+def _given(data, out, names, keep):
+    """``out`` (rounded) with the entries of ``data`` whose names are in ``keep`` as given (a list aligned with
+    ``names``, or a dict)."""
+    if isinstance(data, dict) and isinstance(out, dict):
+        return {k: data[k] if k in keep else v for k, v in out.items()}
+    if isinstance(data, list) and isinstance(out, list) and len(data) == len(out) == len(names):
+        return [d if n in keep else r for d, r, n in zip(data, out, names)]
+    return out
+
+
+def trim_inputs(data: dict, out: dict) -> dict:
+    """A trim's rounded JSON (``out``) with its inputs as ``data`` gives them: the targets and the parameters and
+    controls not among its ``free`` quantities, in the trim and in its ``orbit_record``. (The start position, the
+    cyclic states of ``x0``, is a solved value too: it rounds, an altitude of 10.5 m to itself.)
+
+    Parameters
+    ----------
+    data : dict
+        The JSON of a ``TrimResult`` (full precision).
+    out : dict
+        The same JSON rounded.
+    """
+    free = set(data.get("free", ()))
+    record = data.get("orbit_record") if isinstance(data.get("orbit_record"), dict) else {}
+    out = dict(out)
+    if "targets" in data:
+        out["targets"] = data["targets"]
+    for key in ("parameters", "controls"):
+        if key in data:
+            out[key] = _given(data[key], out[key], (), set(data[key]) - free)
+    if "p" in data:
+        names = data.get("param_names", ())
+        out["p"] = _given(data["p"], out["p"], names, set(names) - free)
+    if "tail_pitch" not in free:
+        out.update({k: data[k] for k in ("u", "tail_pitch_rad", "tail_pitch_deg") if k in data})
+    if record:
+        rec = dict(out["orbit_record"])
+        names = record.get("param_names", ())
+        rec["p"] = _given(record["p"], rec["p"], names, set(names) - free)
+        out["orbit_record"] = rec
+    return out

@@ -57,7 +57,7 @@ def split_volatile(data: Any, path: str = "") -> tuple[Any, dict]:
     return data, removed
 
 
-def stable_json(data: dict, *, exact_orbits: bool = False) -> tuple[bytes, dict]:
+def stable_json(data: dict, *, trim_file: bool = False) -> tuple[bytes, dict]:
     """The file's bytes (volatile keys removed, numbers to their reproducible digits, sorted layout) and the removed
     values (at full precision).
 
@@ -65,11 +65,11 @@ def stable_json(data: dict, *, exact_orbits: bool = False) -> tuple[bytes, dict]
     ----------
     data : dict
         The result.
-    exact_orbits : bool
-        A trim file: its orbits' solutions at full precision (:func:`~ornithopter_ocp.study.digits.round_for_file`).
+    trim_file : bool
+        A trim file: its trims' inputs as given (:func:`~ornithopter_ocp.study.digits.trim_inputs`).
     """
     clean, removed = split_volatile(to_jsonable(data))
-    text = json.dumps(round_for_file(clean, exact_orbits=exact_orbits), indent=1, sort_keys=True)
+    text = json.dumps(round_for_file(clean, trim_file=trim_file), indent=1, sort_keys=True)
     return (text + "\n").encode("utf-8"), removed
 
 
@@ -120,7 +120,7 @@ class RunLog:
 def write_stable_json(path: str | Path, data: dict, log: RunLog | None = None) -> str:
     """Write a result file without its volatile keys (logged instead); returns the file's SHA-256. A trim file
     (``trim_*.json``) keeps its orbits' solutions at full precision, for the stages and commands that read it back."""
-    raw, removed = stable_json(data, exact_orbits=Path(path).name.startswith("trim_"))
+    raw, removed = stable_json(data, trim_file=Path(path).name.startswith("trim_"))
     atomic_write_bytes(path, raw)
     if log is not None and removed:
         log.add(Path(path).name, removed)

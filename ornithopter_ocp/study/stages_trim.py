@@ -12,6 +12,7 @@ from tqdm.auto import tqdm
 from ..analysis.modes import floquet
 from ..analysis.simulate import simulate
 from ..analysis.trim import TrimProblem, TrimResult, trim
+from ..analysis.trim_polish import polish_trim
 from ..core.io import read_json
 from ..plotting import plot_trajectory, plot_trim_curve
 from .context import Stage, StageResult, StudyContext
@@ -193,6 +194,9 @@ def _trim(ctx: StudyContext) -> StageResult:
             data["paper"] = {"tail_pitch_deg": math.degrees(t.tail_pitch), "mean_airspeed_mps": t.airspeed_mps}
         ctx.write_json(f"trim_{case}.json", data)
         out[case] = data
+    # the later stages (and this one's flights) start from the trims as written, read back: the same orbit whether
+    # they run now or from the files later, on this machine or another
+    paper, level = (_read_back(ctx, case) if r.success else r for case, r in (("paper", paper), ("level", level)))
     lines = [trim_line("trim paper", paper), trim_line("trim level", level)]
     for o in paper.other_trims:
         lines.append(f"  another trim of the paper case: {o.means['airspeed']:.3f} m/s, tail pitch "
@@ -208,9 +212,13 @@ def _trim(ctx: StudyContext) -> StageResult:
     return StageResult("trim", "\n".join(lines), ctx.take_files(), out, {"paper": paper, "level": level}, code)
 
 
+def _read_back(ctx: StudyContext, case: str) -> TrimResult:
+    """The trim of ``trim_<case>.json``, solved again from its written digits (the orbit it was written from)."""
+    return polish_trim(TrimResult.from_json(read_json(ctx.out / f"trim_{case}.json"), ctx.model), ctx.model)
+
+
 def _load_trim(ctx: StudyContext) -> dict:
-    return {case: TrimResult.from_json(read_json(ctx.out / f"trim_{case}.json"), ctx.model)
-            for case in ("paper", "level")}
+    return {case: _read_back(ctx, case) for case in ("paper", "level")}
 
 
 def _trim_curve(ctx: StudyContext) -> StageResult:

@@ -3,7 +3,9 @@ from a trim (``modes``, ``levelup``, ``stabilize``, ``turn`` with ``--trim FILE`
 
 The file names its vehicle (the file it was read from and :meth:`~ornithopter_ocp.vehicle.types.Vehicle.content_hash`
 of its values) and carries ``sha256``, a checksum of every other key: a file of another vehicle, an edited or
-damaged file, or a trim that did not pass its checks is refused with one line that says which.
+damaged file, or a trim that did not pass its checks is refused with one line that says which. The trim read back is
+solved again from its written digits (:func:`~ornithopter_ocp.analysis.trim_polish.polish_trim`), which restores the
+orbit it was written from to the solve's accuracy.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import hashlib
 import json
 from pathlib import Path
 
+from ..analysis.trim_polish import TrimPolishError, polish_trim
 from ..analysis.trim_result import TrimResult
 from ..core.io import to_jsonable
 from .digits import round_for_file
@@ -35,7 +38,7 @@ def trim_file_checksum(data: dict) -> str:
         The trim file's object (as written, or as read back).
     """
     body, _ = split_volatile({k: v for k, v in to_jsonable(data).items() if k != "sha256"})
-    return hashlib.sha256(json.dumps(round_for_file(body, exact_orbits=True), sort_keys=True).encode()).hexdigest()
+    return hashlib.sha256(json.dumps(round_for_file(body, trim_file=True), sort_keys=True).encode()).hexdigest()
 
 
 def stamp_trim_file(data: dict, vehicle, *, case: str, dof: int) -> dict:
@@ -114,4 +117,8 @@ def read_trim_file(path, model, vehicle, *, dof: int) -> tuple[TrimResult, dict]
     if tuple(trim.param_names) != tuple(model.param_names) or tuple(trim.control_names) != tuple(model.control_names):
         raise _refuse(path, f"has parameters {list(trim.param_names)} and controls {list(trim.control_names)}; the "
                             f"model has {list(model.param_names)} and {list(model.control_names)}")
+    try:
+        trim = polish_trim(trim, model)
+    except TrimPolishError as exc:
+        raise _refuse(path, f"cannot be read back as a trim: {exc}") from None
     return trim, d
