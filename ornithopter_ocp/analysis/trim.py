@@ -20,19 +20,19 @@ from __future__ import annotations
 
 import math
 import numbers
-import warnings
 
 import numpy as np
 
 from ..core.interrupts import interruptible
-from ..core.solver import SolverError
 from ..periodic.bvp import NodeGuess
 from ..periodic.collocation import Mesh
 from ..periodic.orbit import orbit_from
 from ..periodic.refine import PERIODICITY_TOL, ProblemCache, solve_verified
-from .notes import fold_notes, trim_notes
-from .trim_result import MEAN_KEYS, TrimResult, orbit_means, trim_advice  # noqa: F401  (public here too)
-from .trim_start import MAX_GUESS_SPEED, START_SPEED_FACTORS, cold_guess, cold_starts  # noqa: F401  (public here too)
+from .notes import trim_notes
+from .trim_others import with_other_trims
+# public here too:
+from .trim_result import MEAN_KEYS, TrimError, TrimResult, TrimWarning, orbit_means, trim_advice  # noqa: F401
+from .trim_start import COARSE_MESH, MAX_GUESS_SPEED, START_SPEED_FACTORS, cold_guess, cold_starts  # noqa: F401
 from .trim_start import check_start_guesses as _check_start_guesses
 
 cold_start_pairs = cold_starts  # the module's name for the function (``solve`` has an option of that name)
@@ -42,46 +42,11 @@ __all__ = ["TARGETS", "FREE_CHOICES", "TRIM_MESH", "COARSE_MESH", "TrimError", "
 
 #: the default trim mesh (periodicity residual ~1e-9 for the reference vehicle; refined automatically)
 TRIM_MESH = Mesh(48, 6)
-#: the mesh of the first solve from a cold start (mesh continuation)
-COARSE_MESH = Mesh(12, 4)
 #: targets of the reference model (any ``mean_<output>`` of a model is accepted)
 TARGETS = ("mean_airspeed", "mean_climb_rate", "mean_flight_path_angle", "mean_alpha", "mean_power",
            "mean_pitch", "mean_altitude")
 FREE_CHOICES = ("tail_pitch", "frequency", "amplitude", "twist_amplitude", "twist_phase", "incidence",
                 "mass_centre_x")
-
-
-class TrimError(SolverError):
-    """No verified trim was found (solver status, iterations, worst residuals, the failed result, advice).
-
-    Examples
-    --------
-    >>> import math
-    >>> import ornithopter_ocp as oo
-    >>> model = oo.build_model(oo.load_vehicle())          # the shipped Cybird-P1 vehicle
-    >>> trim = oo.trim(model, tail_pitch=math.radians(9.6), altitude=10.5, guess_speed=8.0)
-    >>> try:
-    ...     oo.trim(model, free=("tail_pitch", "frequency"), targets={"mean_airspeed": 60.0, "mean_climb_rate": 0.0},
-    ...             guess_speed=60.0, search_others=False)         # no level trim at 60 m/s
-    ... except oo.TrimError as error:
-    ...     print(error)                                    # what failed, the residuals and advice
-    """
-
-
-class TrimWarning(UserWarning):
-    """The trim returned is not the one nearest the caller's start (another trim exists).
-
-    Examples
-    --------
-    >>> import math
-    >>> import warnings
-    >>> import ornithopter_ocp as oo
-    >>> model = oo.build_model(oo.load_vehicle())
-    >>> with warnings.catch_warnings(record=True) as caught:
-    ...     warnings.simplefilter("always", oo.TrimWarning)
-    ...     trim = oo.trim(model, tail_pitch=math.radians(9.6), altitude=10.5, guess_speed=11.0)
-    >>> [str(w.message) for w in caught]                   # says when the start landed on another trim
-    """
 
 
 def problem_cache(model, compiled: bool) -> ProblemCache:
@@ -323,7 +288,7 @@ class TrimProblem:
             if result.success and check:  # what the user must know: stall, freed file values, inverted flight
                 result = result.replace(notes=tuple(result.notes) + trim_notes(self.model, result))
             if search_others and result.success:
-                result = self._with_others(result, targets, theta, altitude, starts, kw)
+                result = with_other_trims(self, result, targets, theta, altitude, starts, kw)
         if not result.success and raise_on_failure:
             hint = trim_advice(result)
             raise TrimError(f"trim (free {list(self.free)}, targets {targets})", result.record.describe(),
@@ -342,44 +307,6 @@ class TrimProblem:
                           param_names=tuple(self.model.param_names), control_names=tuple(self.model.control_names),
                           start=start, method=res.record.method, model=self.model, z=res.solution.z, notes=notes,
                           objective=self.objective)
-
-    def _with_others(self, result, targets, theta, altitude, starts, kw) -> TrimResult:
-        found = [result]
-        coarse_kw = dict(kw, mesh=COARSE_MESH, verify=False, fallback=False)
-        for speed, alpha in starts:
-            r = solve_verified(self.cache, cold_guess(self.model, theta, speed, alpha, altitude), **coarse_kw)
-            if not r.record.converged or not _inside(self.cache, r.solution):
-                continue
-            cand = self._result(r, targets, {"airspeed": speed, "alpha": alpha, "tail_pitch": self._tail(theta)})
-            if any(_same_trim(cand, f) for f in found):
-                continue
-            fine = solve_verified(self.cache, self._warm_guess(cand, cand.orbit.p, altitude), **kw)
-            fine_r = self._result(fine, targets, cand.start)
-            if fine_r.success and not any(_same_trim(fine_r, f) for f in found):
-                found.append(fine_r)
-        others = tuple(found[1:])
-        notes = list(result.notes)
-        v0 = result.start.get("airspeed")
-        if others and v0 is not None:
-            nearest = min(found, key=lambda r: abs(r.means["airspeed"] - v0))
-            if nearest is not result:
-                note = (f"the trim returned flies at {result.means['airspeed']:.3f} m/s, but another trim at "
-                        f"{nearest.means['airspeed']:.3f} m/s (tail pitch {math.degrees(nearest.tail_pitch):.3f} deg) "
-                        f"is nearer the start {v0:.3f} m/s; see other_trims")
-                warnings.warn(note, TrimWarning, stacklevel=3)
-                notes.append(note)
-        notes += fold_notes(result, others)
-        return result.replace(other_trims=others, notes=tuple(notes))
-
-
-def _inside(cache, sol) -> bool:
-    desc = cache.system.description
-    return all(desc.params[i].lower <= sol.p[i] <= desc.params[i].upper for i in range(len(desc.params)))
-
-
-def _same_trim(a: TrimResult, b: TrimResult) -> bool:
-    return (abs(a.means["airspeed"] - b.means["airspeed"]) < 1e-3 * max(1.0, b.means["airspeed"])
-            and np.allclose(a.orbit.p, b.orbit.p, rtol=1e-4, atol=1e-6))
 
 
 def trim(model, *, free=("tail_pitch",), targets: dict | None = None, p=None, tail_pitch: float | None = None,

@@ -10,14 +10,48 @@ import numpy as np
 
 from ..core.record import SolveRecord
 from ..core.result import Result
+from ..core.solver import SolverError
 from ..periodic.collocation import Mesh
 from ..periodic.orbit import PeriodicOrbit
 
-__all__ = ["TrimResult", "MEAN_KEYS", "trim_advice", "orbit_means"]
+__all__ = ["TrimResult", "TrimError", "TrimWarning", "MEAN_KEYS", "trim_advice", "orbit_means"]
 
 #: cycle means every trim reports (name -> output of the model)
 MEAN_KEYS = {"airspeed": "airspeed", "alpha": "alpha", "flight_path_angle": "flight_path_angle",
              "climb_rate": "climb_rate", "power": "power", "theta": "pitch"}
+
+
+class TrimError(SolverError):
+    """No verified trim was found (solver status, iterations, worst residuals, the failed result, advice).
+
+    Examples
+    --------
+    >>> import math
+    >>> import ornithopter_ocp as oo
+    >>> model = oo.build_model(oo.load_vehicle())          # the shipped Cybird-P1 vehicle
+    >>> trim = oo.trim(model, tail_pitch=math.radians(9.6), altitude=10.5, guess_speed=8.0)
+    >>> try:
+    ...     oo.trim(model, free=("tail_pitch", "frequency"), targets={"mean_airspeed": 60.0, "mean_climb_rate": 0.0},
+    ...             guess_speed=60.0, search_others=False)         # no level trim at 60 m/s
+    ... except oo.TrimError as error:
+    ...     print(error)                                    # what failed, the residuals and advice
+    """
+
+
+class TrimWarning(UserWarning):
+    """The trim returned is not the one nearest the caller's start (another trim exists).
+
+    Examples
+    --------
+    >>> import math
+    >>> import warnings
+    >>> import ornithopter_ocp as oo
+    >>> model = oo.build_model(oo.load_vehicle())
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always", oo.TrimWarning)
+    ...     trim = oo.trim(model, tail_pitch=math.radians(9.6), altitude=10.5, guess_speed=11.0)
+    >>> [str(w.message) for w in caught]                   # says when the start landed on another trim
+    """
 
 
 @dataclass(frozen=True, kw_only=True)

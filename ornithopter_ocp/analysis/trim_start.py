@@ -9,11 +9,15 @@ import numbers
 import numpy as np
 
 from ..periodic.bvp import NodeGuess
+from ..periodic.collocation import Mesh
 from ..vehicle.dynamics import build_model
 from ..vehicle.dynamics6 import embed_planar
 from .simulate import rk4_horizon_function, simulate
 
-__all__ = ["START_SPEED_FACTORS", "MAX_GUESS_SPEED", "cold_starts", "cold_guess", "planar_twin", "check_start_guesses"]
+__all__ = ["COARSE_MESH", "START_SPEED_FACTORS", "MAX_GUESS_SPEED", "cold_starts", "cold_guess", "planar_twin", "check_start_guesses"]
+
+#: the mesh of the first solve from a cold start (mesh continuation)
+COARSE_MESH = Mesh(12, 4)
 
 #: start speeds of the cold starts, as multiples of the vehicle's reference speed
 START_SPEED_FACTORS = (1.0, 0.8, 1.35, 0.65, 1.7, 0.5, 2.2)
