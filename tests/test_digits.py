@@ -10,7 +10,7 @@ import random
 
 import pytest
 
-from ornithopter_ocp.study.digits import DIGITS, FLOOR, RESOLUTION, round_bound, round_float, round_for_file
+from ornithopter_ocp.study.digits import DIGITS, FLOOR, MEASURED_FLOOR, RESOLUTION, round_bound, round_float, round_for_file
 from ornithopter_ocp.study.io import stable_csv, stable_json, write_stable_csv, write_stable_json
 from ornithopter_ocp.study.trim_file import trim_file_checksum
 
@@ -55,7 +55,22 @@ def test_small_numbers_keep_no_digit_below_the_resolution_and_tolerances_are_wri
 def test_accuracy_measures_are_written_as_their_bound():
     assert [round_bound(x) for x in (0.0, 5e-12, 1e-9, 2.9e-10, 4.6e-10, 1e-7, 1.2e-7, -3.6e-9)] == \
         [FLOOR, FLOOR, FLOOR, 1e-9, 1e-9, 1e-7, 1e-6, -1e-8]
-    assert round_bound(-140.60123456789) == -140.60123  # a large error (a heading error in degrees) is a number
+    assert round_bound(-140.60123456789) == -141.0  # a large error (a heading error in degrees): 3 digits
+    assert round_bound(-0.0028176526) == round_bound(-0.0028177061) == -0.00282  # a flown error, two BLAS kernels
+
+
+def test_measures_of_a_flight_or_a_finite_difference_keep_no_digit_of_their_noise():
+    # measured with two BLAS kernels: the same checks, an order of magnitude apart below the measured floor
+    a = round_for_file({"fd_monodromy_difference": 2.406e-06, "fd_difference": 1e-07, "growth_error": 1e-09})
+    b = round_for_file({"fd_monodromy_difference": 5.55e-06, "fd_difference": 1e-08, "growth_error": 1e-08})
+    assert a == b == {"fd_monodromy_difference": 1e-05, "fd_difference": MEASURED_FLOOR, "growth_error": MEASURED_FLOOR}
+    assert round_for_file({"growth_error": 3e-4})["growth_error"] == 1e-3  # a bound at any size
+    assert round_for_file({"fd_multiplier": [0.93820312, 1e-12]}) == {"fd_multiplier": [0.94, 0.0]}  # a value
+
+
+def test_a_zero_has_no_sign():
+    assert math.copysign(1.0, round_float(-0.0)) == 1.0 and round_for_file({"x": [-0.0, -1e-13]}) == {"x": [0.0, 0.0]}
+    assert math.copysign(1.0, round_for_file({"x": -3e-11})["x"]) == 1.0
 
 
 def test_the_rounding_is_idempotent():

@@ -7,22 +7,26 @@ a residual of a converged solve (round-off itself). :func:`round_for_file` write
 the digits above that noise, so that a rerun leaves the tracked files byte for byte unchanged:
 
 * a number: :data:`DIGITS` significant digits, and no digit below :data:`RESOLUTION` (SI units; a smaller
-  magnitude is written 0.0: it is zero to the accuracy of the solves, e.g. the climb rate of a level trim);
+  magnitude is written 0.0: it is zero to the accuracy of the solves, e.g. the climb rate of a level trim); a zero
+  has no sign;
 * a measured quantity that a nonlinear flight or a finite difference gives (:data:`COARSE_KEYS`):
   :data:`COARSE_DIGITS` significant digits;
 * an accuracy measure (a residual, an error, an agreement, a violation: :data:`BOUND_KEYS`): below :data:`NOISE`
   it is written as its power-of-ten bound (2.9e-10 as 1e-09), and at most :data:`FLOOR` as :data:`FLOOR` ("at
-  most 1e-09": below the noise of a rerun); a larger one (a heading error of 140.6 deg) is a number as above;
-* the ``value`` of a check (next to its ``tolerance``) and a measure as noisy as the growth check
-  (:data:`CHECK_KEYS`): its power-of-ten bound at any size (at least :data:`FLOOR`); a message's
-  ``value <= tolerance`` shows the same bound;
+  most 1e-09": below the noise of a rerun); a larger one (a heading error of 140.6 deg) with :data:`ERROR_DIGITS`
+  significant digits (141);
+* the ``value`` of a check (next to its ``tolerance``): its power-of-ten bound at any size (at least
+  :data:`FLOOR`); a message's ``value <= tolerance`` shows the same bound;
+* an accuracy measure of a flight or a finite difference (a :data:`BOUND_KEYS` part with a :data:`COARSE_KEYS`
+  part, and the growth check's :data:`CHECK_KEYS`): its power-of-ten bound at any size, at least
+  :data:`MEASURED_FLOOR` (below it the value is the flight's or the difference quotient's noise);
 * a tolerance or another stated constant (:data:`EXACT_KEYS`) is written as given;
-* in a trim file (``trim_file``), a trim's inputs are written as given: its targets, the parameters and controls
-  that it did not solve for (the vehicle's and the scenario's values). Its solved values (the orbit's nodes, the free quantities, the period, the start
-  position) round as every number does, and a
-  trim read back is solved again from them (:func:`~ornithopter_ocp.analysis.trim_polish.polish_trim`: its
-  cross-checks need the orbit to about 1e-12, more digits than another machine reproduces), which restores the
-  orbit the file was written from.
+* in a trim file (``trim_file``), a trim's inputs are written as given: its targets, and the parameters and
+  controls that it did not solve for (the vehicle's and the scenario's values). Its solved values (the orbit's
+  nodes, the free quantities, the period, the start position) round as every number does, and a trim read back is
+  solved again from them (:func:`~ornithopter_ocp.analysis.trim_polish.polish_trim`: its cross-checks need the
+  orbit to about 1e-12, more digits than another machine reproduces), which restores the orbit the file was
+  written from.
 
 The rounding is idempotent (a rounded file rounds to itself), so a file read back and written again, or checked
 against a checksum of its rounded content, is unchanged. The library's ``to_json()`` in memory keeps full precision;
@@ -35,7 +39,8 @@ import math
 import re
 from typing import Any
 
-__all__ = ["DIGITS", "COARSE_DIGITS", "RESOLUTION", "NOISE", "FLOOR", "BOUND_KEYS", "COARSE_KEYS", "EXACT_KEYS",
+__all__ = ["DIGITS", "COARSE_DIGITS", "RESOLUTION", "NOISE", "FLOOR", "ERROR_DIGITS",
+           "MEASURED_FLOOR", "BOUND_KEYS", "COARSE_KEYS", "EXACT_KEYS",
            "CHECK_KEYS", "round_float", "round_bound", "round_text", "round_value", "round_for_file", "trim_inputs",
            "format_float"]
 
@@ -49,13 +54,21 @@ RESOLUTION = 1e-10
 NOISE = 1e-6
 #: the smallest bound written: an accuracy measure at most this is written as this
 FLOOR = 1e-9
+#: significant digits of an accuracy measure above :data:`NOISE` (an error of a flight, a residual of a failed solve)
+ERROR_DIGITS = 3
+#: the smallest bound written for a finite difference's agreement and for the growth check (:data:`CHECK_KEYS`):
+#: their last digits are a flight's or a difference quotient's, so below this they differ between machines by
+#: orders of magnitude (measured 1e-9 against 1e-8 with another BLAS kernel)
+MEASURED_FLOOR = 1e-6
 
 #: key parts that name an accuracy measure (the key itself, or a dict or list it is in)
 BOUND_KEYS = ("residual", "defect", "error", "agreement", "violation", "drift", "difference", "mesh_change",
               "liouville", "periodicity", "continuity", "collocation", "diagnostics")
 #: key parts that name a quantity measured from a nonlinear flight (adaptive steps) or a finite difference
 COARSE_KEYS = ("simulated", "fd_", "monodromy_sensitivity")
-#: key parts that name a measure written as its power-of-ten bound at any size
+#: key parts that name a measure written as its power-of-ten bound at any size, at least :data:`MEASURED_FLOOR`
+#: (as is an accuracy measure of a flight or a finite difference: a :data:`BOUND_KEYS` part with a :data:`COARSE_KEYS`
+#: part)
 CHECK_KEYS = ("growth_error",)
 #: key parts that name a stated constant, written as given
 EXACT_KEYS = ("tolerance", "tol", "rtol", "atol", "perturbation")
@@ -78,7 +91,9 @@ def round_float(x: float, digits: int = DIGITS, resolution: float = RESOLUTION) 
     resolution : float
         The smallest place a digit is kept at.
     """
-    if x == 0.0 or not math.isfinite(x):
+    if x == 0.0:
+        return 0.0  # no signed zero: -0.0 and 0.0 are the same value, and its sign is noise
+    if not math.isfinite(x):
         return x
     if abs(x) < 0.5 * resolution:
         return 0.0
@@ -89,9 +104,9 @@ def round_float(x: float, digits: int = DIGITS, resolution: float = RESOLUTION) 
     return format_float(x, keep)
 
 
-def round_bound(x: float, noise: float = NOISE) -> float:
-    """An accuracy measure as written: at most :data:`FLOOR` -> :data:`FLOOR`; below ``noise`` its power-of-ten
-    bound (sign kept); else :data:`DIGITS` significant digits (a physical error: a heading error of 140.6 deg).
+def round_bound(x: float, noise: float = NOISE, floor: float = FLOOR) -> float:
+    """An accuracy measure as written: at most ``floor`` -> ``floor``; below ``noise`` its power-of-ten bound (sign
+    kept); else :data:`ERROR_DIGITS` significant digits (a physical error: a heading error of 140.6 deg -> 141).
 
     Parameters
     ----------
@@ -99,16 +114,19 @@ def round_bound(x: float, noise: float = NOISE) -> float:
         The measure (finite).
     noise : float
         Below this the bound is written (``math.inf``: at any size).
+    floor : float
+        The smallest bound written (:data:`FLOOR`; :data:`MEASURED_FLOOR` for a measure of a flight or a finite
+        difference).
     """
     if not math.isfinite(x):
         return x
     a = abs(x)
-    if a <= FLOOR:
-        return FLOOR
+    if a <= floor:
+        return floor
     if a < noise:
         exp = math.ceil(math.log10(format_float(a, 12)))  # 1e-7 stays 1e-7 (its log10 is not exactly -7)
         return math.copysign(float(f"1e{exp}"), x)
-    return round_float(x)
+    return round_float(x, ERROR_DIGITS)
 
 
 #: a number just before `` <= `` in a message: a check's value against its tolerance
@@ -134,9 +152,9 @@ def _kind(key: str, parent: str) -> str:
     if any(part == k or k.endswith("_" + part) or k.startswith(part + "_") for part in EXACT_KEYS):
         return "exact"
     if any(part in k for part in CHECK_KEYS):
-        return "check"
-    if any(part in k for part in BOUND_KEYS):
-        return "bound"
+        return "measured"
+    if any(part in k for part in BOUND_KEYS):  # an accuracy measure; of a flight or a finite difference: measured
+        return "measured" if any(part in k for part in COARSE_KEYS) else "bound"
     if any(part in k for part in COARSE_KEYS):
         return "coarse"
     return parent
@@ -163,7 +181,8 @@ def round_for_file(data: Any, kind: str = "number", *, trim_file: bool = False) 
     data : dict, list or scalar
         The object (dict keys are strings).
     kind : str
-        How the floats of ``data`` are rounded: ``"number"``, ``"coarse"``, ``"bound"``, ``"check"`` or ``"exact"``;
+        How the floats of ``data`` are rounded: ``"number"``, ``"coarse"``, ``"bound"``, ``"check"``, ``"measured"``
+        or ``"exact"``;
         a dict key naming another kind (:data:`BOUND_KEYS`, :data:`COARSE_KEYS`, :data:`EXACT_KEYS`) sets it for its
         value.
     trim_file : bool
@@ -181,6 +200,8 @@ def round_for_file(data: Any, kind: str = "number", *, trim_file: bool = False) 
     if isinstance(data, float) and not isinstance(data, bool):
         if kind == "exact":
             return data
+        if kind == "measured":
+            return round_bound(data, math.inf, MEASURED_FLOOR)
         if kind in ("bound", "check"):
             return round_bound(data, math.inf if kind == "check" else NOISE)
         return round_float(data, COARSE_DIGITS if kind == "coarse" else DIGITS)
