@@ -207,8 +207,8 @@ def report_lines(out) -> list[str]:
                   "| case | final-altitude error, open loop [m] | closed loop [m] | ratio | largest tail deviation "
                   "[deg] |", "|---|---|---|---|---|"]
         for r in tr["table"]:
-            lines.append(f"| {r['name']} | {r['open_loop_final_altitude_error_m']:+.3f} | "
-                         f"{r['closed_loop_final_altitude_error_m']:+.4f} | {r['improvement']:.1f} | "
+            lines.append(f"| {r['name']} | {r['open_loop_final_altitude_error_m']:+.3g} | "
+                         f"{r['closed_loop_final_altitude_error_m']:+.3g} | {r['improvement']:.1f} | "
                          f"{math.degrees(r['closed_loop_max_tail_deviation_rad']):.2f} |")
         lines.append("")
     return lines

@@ -115,10 +115,11 @@ def report_lines(out) -> list[str]:
         for c in t["cases"]:
             o, cl = c["open_loop"], c["closed_loop"]
             lines.append(f"| {c['name']} | {o['final_error']:.3g} / {cl['final_error']:.3g} | "
-                         f"{o['heading_error_deg']:.2f} / {cl['heading_error_deg']:.2f} | {o['altitude_error_m']:.3f} / "
-                         f"{cl['altitude_error_m']:.3f} | {o['manoeuvre_end_error']:.3g} / "
+                         f"{o['heading_error_deg']:.3g} / {cl['heading_error_deg']:.3g} | {o['altitude_error_m']:.3g} / "
+                         f"{cl['altitude_error_m']:.3g} | {o['manoeuvre_end_error']:.3g} / "
                          f"{cl['manoeuvre_end_error']:.3g} |")
-        lines += ["", "Errors are Bryson-weighted norms of the deviation from the plan's final state. The frequency is "
+        lines += ["", "Errors are Bryson-weighted norms of the deviation from the plan's final state (errors of a flight to "
+                      "3 significant digits). The frequency is "
                       "not a command, so a heavier vehicle regains its height slowly: the law holds the heading, the "
                       "altitude only partly.", ""]
     return lines
