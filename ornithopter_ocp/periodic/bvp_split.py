@@ -8,15 +8,21 @@ virtual machine, and the sparse Jacobian comes from CasADi's colouring of forwar
 mapped library call. Here instead:
 
 * the residual is ``g(z, par, F)``: an SX Function of the unknowns, the parameters and ``F``, with ``F``
-  from one threaded mapped call of the compiled ODE at the points ``(x_i(z), p(z, par))``;
+  from one mapped call of the compiled ODE at the points ``(x_i(z), p(z, par))``;
 * the Jacobian is the chain rule ``dg/dz = dg/dz|_F + dg/dF dF/dw dw/dz``, assembled by an SX Function of
-  ``(z, par, F, DF)`` with ``DF_i = df/d(x, p)`` at each point from one threaded mapped call of the ODE's
+  ``(z, par, F, DF)`` with ``DF_i = df/d(x, p)`` at each point from one mapped call of the ODE's
   Jacobian (the library's own): sparse SX products, ``DF`` block diagonal and ``dw/dz`` a selection of
   unknowns, so the exact Jacobian with its exact sparsity.
 
 Both agree with CasADi's derivative of the whole MX graph to rounding (tested). Measured for the reference
 vehicle's trim problem on a 48 x 6 mesh (this 2-core machine): residual 1.2-1.4 ms instead of 2.3 ms,
-Jacobian 8.5 ms instead of 19.8 ms, problem build 0.15 s instead of 0.17 s. Nothing here knows about
+Jacobian 8.5 ms instead of 19.8 ms, problem build 0.15 s instead of 0.17 s.
+
+The mapped calls are serial: CasADi's ``"thread"`` map of the compiled library was measured no faster at best and
+slower under load (the 2 cores shared with other work, load average 4-6): for the reference vehicle's 4-state
+periodic ODE at 240 collocation points (its compiled flow), the flow 1.5-1.7 ms at best and 4.0-4.8 ms median on two threads against
+2.1 ms serial, its Jacobian 16 ms at best and 23 ms median against 13 ms serial; a repeated
+``periodic_orbit`` call 116 -> 84 ms median (the same orbits to the last bit). Nothing here knows about
 ornithopters.
 """
 
@@ -24,7 +30,6 @@ from __future__ import annotations
 
 import casadi as ca
 
-from ..core.parallel import map_threads
 from .collocation import Transcription
 
 __all__ = ["split_newton_functions"]
@@ -75,14 +80,14 @@ def split_newton_functions(ode: ca.Function, tr_mx: Transcription, eq: dict) -> 
     assembly = ca.Function("bvp_jacobian_assembly", [z, par, F, DF], [J], ["z", "par", "f_col", "df_col"],
                            ["jac_g_z"])
 
-    # the MX functions Newton calls: library calls mapped on threads, the algebra in SX
+    # the MX functions Newton calls: the library mapped over the points (serially), the algebra in SX
     zm, pm = ca.MX.sym("z", z.numel()), ca.MX.sym("par", par.numel())
     s_col = ca.DM(tr_mx._first[:, idx])
     xc, pc = points(zm, pm)
-    Fm = ode.map(ncol, "thread", map_threads())(s_col, xc, pc)
+    Fm = ode.map(ncol)(s_col, xc, pc)
     gm = algebra(zm, pm, Fm)
     residual = ca.Function("bvp_residual", [zm, pm], [gm], ["z", "par"], ["g"])
-    Fj, DFm = ode_jac.map(ncol, "thread", map_threads())(s_col, xc, pc)
+    Fj, DFm = ode_jac.map(ncol)(s_col, xc, pc)
     jacobian = ca.Function("bvp_jacobian", [zm, pm], [algebra(zm, pm, Fj), assembly(zm, pm, Fj, DFm)],
                            ["z", "par"], ["g", "jac_g_z"])
     return residual, jacobian
