@@ -160,9 +160,12 @@ def _transient_integrator(system: PeriodicSystem, grid: np.ndarray) -> ca.Functi
     t, x, pp = sym("t"), sym("x", system.nx), sym("p", len(system.description.params))
     xdot, _ = system.evaluate(t, x, pp)
     # a NaN or Inf in the right-hand side stops the flight at once (CVODES would otherwise retry ever smaller
-    # steps, for minutes, each with a warning)
+    # steps, for minutes, each with a warning); Adams with functional iteration, as the verification
+    # (Reintegrator): no Jacobian evaluations (BDF's Newton iteration took 30 of the compiled vehicle ODE's
+    # Jacobians per period: 5.4 -> 2.6 ms per period at best)
     return ca.integrator("transient", "cvodes", {"x": x, "t": t, "p": pp, "ode": xdot}, 0.0, grid[1:].tolist(),
                          {"abstol": TRANSIENT_TOL, "reltol": TRANSIENT_TOL, "max_num_steps": 10_000_000,
+                          "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional",
                           "regularity_check": True, "show_eval_warnings": False})
 
 
