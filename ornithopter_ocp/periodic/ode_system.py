@@ -88,7 +88,10 @@ def system_from_ode(ode: ca.Function, *, period: PeriodSpec, state_names=None, p
     sx = ode.is_a("SXFunction")
     sym = ca.SX.sym if sx else ca.MX.sym
     t, x, p = sym("t"), sym("x", nx), sym("p", npar)
-    xdot = ode(t, x, p) if ode.n_in() == 3 else ode(t, x)
+    # an MX ode is inlined: the flow calls what it calls (a compiled library) directly, one call level less in
+    # every right-hand side of the integrators (the verification of the vehicle's periodic ODE: 13.4 -> 12.8 ms
+    # at best, the same end state to the last bit); an SX ode is inlined by every SX expression anyway
+    xdot = ode.call([t, x, p] if ode.n_in() == 3 else [t, x], not sx, False)[0]
     _check_derivatives(ode, t, x, p, xdot)
     flow = ca.Function("flow", [t, x, p], [xdot, ca.SX(0, 1) if sx else ca.MX(0, 1)],
                        ["t", "x", "p"], ["xdot", "y"])
