@@ -23,6 +23,11 @@ __all__ = ["ProblemCache", "RefinedSolution", "solve_verified", "solve_once", "P
 
 #: default tolerance of the periodicity residual under independent re-integration
 PERIODICITY_TOL = 1e-8
+#: residual tolerance of the coarse solve of mesh continuation: it only starts the requested mesh's solve, whose
+#: first residual is the coarse mesh's discretisation error (6e-3 for the vehicle's periodic ODE on 10 -> 40
+#: intervals), so converging it further is wasted (1e-10 -> 1e-6: 2-3 fewer coarse Newton steps, the same orbit
+#: to 1e-13)
+COARSE_TOL = 1e-6
 
 
 #: the engine of each system alive (by the system's id; an engine nobody keeps is dropped)
@@ -168,7 +173,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     tol : float
         Periodicity tolerance.
     newton_tol : float
-        Residual tolerance of the solves.
+        Residual tolerance of the solves (the coarse solve: the looser of this and :data:`COARSE_TOL`).
     coarse : Mesh, optional
         The mesh of the first solve from a crude guess (mesh continuation); none when omitted.
     max_refinements : int
@@ -187,7 +192,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     if coarse is not None and guess.mesh is None and coarse != mesh:
         prob = cache.problem(coarse, **kw)
         t_build += cache.build_time(prob)
-        sol = solve_once(prob, current, p, tvals, start, newton_tol, fallback)
+        sol = solve_once(prob, current, p, tvals, start, max(newton_tol, COARSE_TOL), fallback)
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(coarse)
         if sol.converged:
