@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ornithopter_ocp.core.solver import NlpSolver
-from ornithopter_ocp.periodic.collocation import Transcription, coefficients, collocation_points
+from ornithopter_ocp.periodic.collocation import Mesh, Transcription, coefficients, collocation_points, prolongation
 
 SCHEMES = ("legendre", "radau")
 
@@ -140,6 +140,26 @@ def test_derivative_matrix_differentiates_polynomials_up_to_degree_d_exactly(sch
     # degree d + 1 is not exact: the interpolation error prod(tau - tau_j) has nonzero slope at every node
     wrong = (tau ** (degree + 1)) @ cf.C - (degree + 1) * tau**degree
     assert np.all(np.abs(wrong) > 1e-6)
+
+
+@pytest.mark.parametrize("old, new", [(Mesh(10, 6), Mesh(40, 6)), (Mesh(12, 4), Mesh(48, 6)),
+                                      (Mesh(5, 3, "radau"), Mesh(7, 5))], ids=["10x6->40x6", "12x4->48x6", "radau"])
+def test_prolongation_reproduces_polynomials_of_degree_d_minus_1_within_each_old_interval(old, new):
+    """Values at the old collocation points of a polynomial of degree d - 1 on each old interval (a different
+    one per interval) land exactly on the polynomial at the new collocation points."""
+    P = prolongation(old, new)
+    s_old, s_new = (m.nodes()[m.collocation_index()] for m in (old, new))
+    assert P.shape == (s_new.size, s_old.size)
+    rng = np.random.default_rng(0)
+    c = rng.standard_normal((old.intervals, old.degree))  # coefficients of each interval's polynomial
+
+    def poly(s, k):
+        return np.array([np.polyval(c[ki], si) for ki, si in zip(k, s)])
+
+    k_old = np.repeat(np.arange(old.intervals), old.degree)  # a Radau point ending an interval belongs to it
+    k_new = np.minimum((s_new * old.intervals).astype(int), old.intervals - 1)
+    np.testing.assert_allclose(P @ poly(s_old, k_old), poly(s_new, k_new), atol=1e-10)
+    np.testing.assert_allclose(P.sum(axis=1), 1.0, atol=1e-13)
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)

@@ -241,3 +241,60 @@ def test_the_loose_flight_from_a_state_guess_only_starts_newton():
     tight = oo.periodic_orbit(ode, (ts - ts[0], X), period=T, p=[0.3])
     assert loose.success and tight.success and loose.periodicity_residual <= 1e-8
     np.testing.assert_allclose(loose.x0, tight.x0, atol=1e-9)
+
+
+def _duffing_mx(damping: float = 0.1) -> ca.Function:
+    """A forced Duffing oscillator as an MX Function (solved like a compiled ODE: the ODE apart from the algebra)."""
+    t, x, p = ca.MX.sym("t"), ca.MX.sym("x", 2), ca.MX.sym("p", 1)
+    return ca.Function("duffing_mx", [t, x, p], [ca.vertcat(x[1], -damping * x[1] - x[0] - 0.5 * x[0] ** 3
+                                                            + p[0] * ca.cos(1.2 * t))])
+
+
+def test_the_requested_mesh_starts_from_the_coarse_solution_s_ode_jacobians(monkeypatch):
+    """An MX ODE: Newton on the requested mesh starts from the coarse solution's ODE Jacobians interpolated onto
+    its collocation points (no ODE Jacobian is evaluated on the requested mesh), and finds the orbit that the
+    start from the exact Jacobian finds."""
+    from ornithopter_ocp.periodic.bvp import PeriodicBVP
+    from ornithopter_ocp.periodic.newton import SparseNewton
+    from ornithopter_ocp.periodic.orbit import DEFAULT_ORBIT_MESH, clear_engines, engine_of
+
+    T = 2 * math.pi / 1.2
+    sizes = []
+    evaluate = SparseNewton.evaluate
+
+    def counted(self, z, par):
+        sizes.append(self.n)
+        return evaluate(self, z, par)
+
+    monkeypatch.setattr(SparseNewton, "evaluate", counted)
+    clear_engines()
+    prolonged = oo.periodic_orbit(_duffing_mx(), [1.0, 0.0], period=T, p=[0.3], transient=2.0)
+    n_fine = engine_of(_duffing_mx(), period=T).problem(DEFAULT_ORBIT_MESH).nz
+    assert prolonged.success and prolonged.mesh == DEFAULT_ORBIT_MESH and sizes and n_fine not in sizes
+    monkeypatch.setattr(PeriodicBVP, "prolonged_factorisation", lambda *args: None)
+    clear_engines()
+    exact = oo.periodic_orbit(_duffing_mx(), [1.0, 0.0], period=T, p=[0.3], transient=2.0)
+    assert exact.success and n_fine in sizes
+    np.testing.assert_allclose(prolonged.x0, exact.x0, atol=1e-10)
+    assert prolonged.periodicity_residual <= 1e-8
+
+
+def test_a_kept_mx_engine_gives_the_fresh_orbit_and_a_changed_ode_gets_its_own_engine():
+    """The repeated call of an MX ODE on its kept engine gives the orbit of a fresh engine to 1e-12 (the result
+    depends on the start alone, not on the calls before); an ODE of other content is not given the kept engine."""
+    from ornithopter_ocp.periodic.orbit import clear_engines, engine_of
+
+    T = 2 * math.pi / 1.2
+    clear_engines()
+    oo.periodic_orbit(_duffing_mx(), [1.0, 0.0], period=T, p=[0.3], transient=2.0)
+    again = oo.periodic_orbit(_duffing_mx(), [1.0, 0.0], period=T, p=[0.35], transient=2.0)
+    assert again.record.build_time_s == 0.0
+    changed = oo.periodic_orbit(_duffing_mx(0.15), [1.0, 0.0], period=T, p=[0.35], transient=2.0)
+    assert changed.record.build_time_s > 0
+    assert engine_of(_duffing_mx(0.15), period=T) is not engine_of(_duffing_mx(), period=T)
+    clear_engines()
+    fresh = oo.periodic_orbit(_duffing_mx(), [1.0, 0.0], period=T, p=[0.35], transient=2.0)
+    fresh_changed = oo.periodic_orbit(_duffing_mx(0.15), [1.0, 0.0], period=T, p=[0.35], transient=2.0)
+    np.testing.assert_allclose(again.x0, fresh.x0, atol=1e-12)
+    np.testing.assert_allclose(changed.x0, fresh_changed.x0, atol=1e-12)
+    assert np.max(np.abs(changed.x0 - again.x0)) > 1e-3

@@ -29,7 +29,7 @@ from ..core.solver import NlpSolver
 from ..core.system import PeriodicSystem
 from .bvp_split import split_newton_functions
 from .bvp_system import BvpSolution, NodeGuess
-from .collocation import Mesh, Transcription, coefficients, interpolate_nodes
+from .collocation import Mesh, Transcription, coefficients, interpolate_nodes, prolongation
 from .newton import SparseNewton
 
 __all__ = ["PeriodicSystem", "PeriodicBVP", "BvpSolution", "NodeGuess"]
@@ -133,14 +133,15 @@ class PeriodicBVP:
         self._nlp = {"x": z, "p": par, "g": g}
         self._ipopt_options = dict(ipopt_options or {})
         self._nlp_solver = None
+        self.split = None  #: the NewtonFunctions of a compiled ode (point Jacobians apart), else None
         if self.square:
             if sysm.expandable:
                 J = ca.vertcat(ca.jacobian(eq["g_sparse"], z), *[r.T for _, _, r in eq["linear"]])
                 jac = ca.Function("bvp_jacobian", [z, par], [g, J], ["z", "par"], ["g", "jac_g_z"])
             else:
                 # the compiled ode evaluated apart from the equations' algebra (SX): see bvp_split
-                self.residual, jac = split_newton_functions(ode, tr, self._equations(transcribe("SX", True),
-                                                                                     ca.SX.sym))
+                self.split = split_newton_functions(ode, tr, self._equations(transcribe("SX", True), ca.SX.sym))
+                self.residual, jac = self.split.residual, self.split.jacobian
             self.newton = SparseNewton(self.residual, jac)
             self._nlp["f"] = 0.0 * g[0]
         else:
@@ -308,10 +309,27 @@ class PeriodicBVP:
         return np.concatenate([np.zeros((len(idx), 1)), np.cumsum(inc, axis=1)], axis=1)
 
     # ------------------------------------------------------------------ solving
+    def prolonged_factorisation(self, z0: np.ndarray, par: np.ndarray, source: "PeriodicBVP", solution: BvpSolution):
+        """A factorisation of this problem's Jacobian at ``z0`` with the ODE's Jacobians of a ``solution`` of
+        ``source`` (the same problem on another mesh) interpolated onto this mesh's collocation points (see
+        bvp_split): a Newton start that does not evaluate the ODE's Jacobian on this mesh. None when either
+        problem has no compiled ODE apart or the solution no parameter vector."""
+        if self.split is None or source.split is None or solution.par is None:
+            return None
+        values = prolongation(source.mesh, self.mesh) @ source.split.point_values(solution.z, solution.par)
+        if values.size != self.split.assembled.sparsity_in(2).nnz():  # another layout of the parameters
+            return None
+        try:
+            return self.newton.factorize(self.newton.matrix(self.split.prolonged(z0, par, values)[1]))
+        except RuntimeError:  # singular
+            return None
+
     def solve(self, z0: np.ndarray, par: np.ndarray, *, tol: float = 1e-10, max_iter: int | None = None,
-              lam: tuple | None = None, fallback: bool = True) -> BvpSolution:
+              lam: tuple | None = None, fallback: bool = True, source: tuple | None = None) -> BvpSolution:
         """Solve from ``z0``: Newton for square problems (IPOPT when Newton does not converge and
-        ``fallback``), IPOPT otherwise; never raises on failure (the solution says ``converged``)."""
+        ``fallback``), IPOPT otherwise; never raises on failure (the solution says ``converged``). ``source``
+        ``(problem, solution)``: ``z0`` comes from that solution on another mesh, and Newton starts from the
+        :meth:`prolonged_factorisation` (its steps taken while they contract tenfold, then fresh Jacobians)."""
         lo, hi = self.bounds()
         z0 = np.asarray(z0, float)
         iters, dt, status, lu, lam_out, g = 0, 0.0, "", None, None, None
@@ -319,11 +337,15 @@ class PeriodicBVP:
         if self.square:
             # a warm step from this problem's last converged solution starts from its factorisation (checked
             # by its contraction); only then, so that a result depends on its start alone, not on history
+            t0 = time.perf_counter()
             last = getattr(self, "_last", None)
             lu0 = last[1] if last is not None and np.array_equal(last[0], z0[:self.nw]) else None
+            if lu0 is None and source is not None:
+                lu0 = self.prolonged_factorisation(z0, par, *source)
+            t_start = time.perf_counter() - t0
             res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi, lu0=lu0)
             z, ok, status, iters, dt, lu = (res.z, res.converged, f"newton: {res.status}", res.iterations,
-                                            res.solve_time_s, res.lu)
+                                            res.solve_time_s + t_start, res.lu)
             g = res.r
             self._last = (z[:self.nw].copy(), lu) if ok and lu is not None else None
             method = "newton"
@@ -349,7 +371,8 @@ class PeriodicBVP:
         W = z[:self.nw].reshape(self.mesh.points, self.nxa).T
         out = BvpSolution(z=z, converged=bool(ok and np.all(np.isfinite(z))), status=status, method=method,
                           iterations=iters, solve_time_s=dt, residuals=residuals, s=self.mesh.nodes(), X=W[:self.nx],
-                          p=p, period=float(period[0]), means=dict(zip(self.quad_outputs, means.tolist())), lu=lu)
+                          p=p, period=float(period[0]), means=dict(zip(self.quad_outputs, means.tolist())), lu=lu,
+                          par=np.asarray(par, float))
         out.lam = lam_out
         return out
 

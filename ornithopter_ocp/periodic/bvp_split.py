@@ -20,23 +20,51 @@ Jacobian 8.5 ms instead of 19.8 ms, problem build 0.15 s instead of 0.17 s.
 
 The mapped calls are serial: CasADi's ``"thread"`` map of the compiled library was measured no faster at best and
 slower under load (the 2 cores shared with other work, load average 4-6): for the reference vehicle's 4-state
-periodic ODE at 240 collocation points (its compiled flow), the flow 1.5-1.7 ms at best and 4.0-4.8 ms median on two threads against
-2.1 ms serial, its Jacobian 16 ms at best and 23 ms median against 13 ms serial; a repeated
-``periodic_orbit`` call 116 -> 84 ms median (the same orbits to the last bit). Nothing here knows about
-ornithopters.
+periodic ODE at 240 collocation points (its compiled flow), the flow 1.5-1.7 ms at best and 4.0-4.8 ms median
+on two threads against 2.1 ms serial, its Jacobian 16 ms at best and 23 ms median against 13 ms serial; a
+repeated ``periodic_orbit`` call 116 -> 84 ms median (the same orbits to the last bit).
+
+The point Jacobians ``DF`` are also available apart (:class:`NewtonFunctions`): those of a solution on one mesh,
+interpolated onto the collocation points of another (:func:`~ornithopter_ocp.periodic.collocation.prolongation`),
+assemble an approximate Jacobian there (:meth:`NewtonFunctions.prolonged`) without evaluating the library's
+Jacobian on the finer mesh. Nothing here knows about ornithopters.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import casadi as ca
+import numpy as np
 
 from .collocation import Transcription
 
-__all__ = ["split_newton_functions"]
+__all__ = ["NewtonFunctions", "split_newton_functions"]
 
 
-def split_newton_functions(ode: ca.Function, tr_mx: Transcription, eq: dict) -> tuple[ca.Function, ca.Function]:
-    """``(residual(z, par) -> g, jacobian(z, par) -> (g, dg/dz))`` of a square collocation problem.
+class NewtonFunctions(NamedTuple):
+    """The Functions Newton's method calls on a collocation problem with a compiled ODE."""
+
+    residual: ca.Function  #: ``(z, par) -> g``
+    jacobian: ca.Function  #: ``(z, par) -> (g, dg/dz)``
+    point_jacobians: ca.Function  #: ``(z, par) -> df_col``: the ODE's ``df/d(x, p)`` at every collocation point
+    assembled: ca.Function  #: ``(z, par, df_col) -> (g, dg/dz)``: the Jacobian from given point Jacobians
+    points: int  #: number of collocation points
+
+    def point_values(self, z: np.ndarray, par: np.ndarray) -> np.ndarray:
+        """The nonzeros of the ODE's Jacobian at each collocation point at ``(z, par)`` (points x nonzeros)."""
+        return np.asarray(self.point_jacobians(z, par).nonzeros(), float).reshape(self.points, -1)
+
+    def prolonged(self, z: np.ndarray, par: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(g, nonzeros of dg/dz)`` at ``(z, par)`` with the point Jacobians ``values`` (points x nonzeros,
+        as :meth:`point_values`) in place of the ODE's own there."""
+        df = ca.DM(self.assembled.sparsity_in(2), np.ascontiguousarray(values, float).ravel())
+        g, J = self.assembled(z, par, df)
+        return np.asarray(g, float).ravel(), np.asarray(J.nonzeros(), float)
+
+
+def split_newton_functions(ode: ca.Function, tr_mx: Transcription, eq: dict) -> NewtonFunctions:
+    """The Newton Functions of a square collocation problem (:class:`NewtonFunctions`).
 
     Parameters
     ----------
@@ -90,4 +118,8 @@ def split_newton_functions(ode: ca.Function, tr_mx: Transcription, eq: dict) -> 
     Fj, DFm = ode_jac.map(ncol)(s_col, xc, pc)
     jacobian = ca.Function("bvp_jacobian", [zm, pm], [algebra(zm, pm, Fj), assembly(zm, pm, Fj, DFm)],
                            ["z", "par"], ["g", "jac_g_z"])
-    return residual, jacobian
+    point_jacobians = ca.Function("bvp_point_jacobians", [zm, pm], [DFm], ["z", "par"], ["df_col"])
+    dfm = ca.MX.sym("df_col", DFm.sparsity())
+    assembled = ca.Function("bvp_jacobian_from_points", [zm, pm, dfm], [gm, assembly(zm, pm, Fm, dfm)],
+                            ["z", "par", "df_col"], ["g", "jac_g_z"])
+    return NewtonFunctions(residual, jacobian, point_jacobians, assembled, int(ncol))

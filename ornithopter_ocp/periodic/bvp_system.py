@@ -44,3 +44,4 @@ class BvpSolution:
     period: float
     means: dict  #: cycle means of the quadrature outputs
     lu: object = field(default=None, repr=False)
+    par: np.ndarray | None = field(default=None, repr=False)  #: the parameter vector of the equations solved

@@ -20,7 +20,7 @@ import numpy as np
 from ..core.parallel import MAP_THREADS, map_threads  # noqa: F401  (their home before core/)
 
 __all__ = ["map_threads", "collocation_points", "CollocationCoefficients", "coefficients", "Transcription", "Mesh", "interpolate_nodes",
-           "MAX_DEGREE"]
+           "prolongation", "MAX_DEGREE"]
 
 #: the highest collocation degree (CasADi's Legendre and Radau points stop at 9)
 MAX_DEGREE = 9
@@ -355,3 +355,34 @@ def interpolate_nodes(mesh: Mesh, X: np.ndarray, s: np.ndarray) -> np.ndarray:
     at_end = s >= 1.0
     out[:, at_end] = X[:, [-1]]
     return out
+
+
+def prolongation(old: Mesh, new: Mesh) -> np.ndarray:
+    """The interpolation of values at the collocation points of ``old`` onto those of ``new``.
+
+    Within each interval of ``old`` the values are the degree d - 1 Lagrange polynomial through its d
+    collocation points (slightly extrapolated towards the interval's ends).
+
+    Parameters
+    ----------
+    old, new : Mesh
+        The meshes (any intervals, degrees and schemes).
+
+    Returns
+    -------
+    ndarray (new collocation points, old collocation points)
+        ``P`` with ``values_new = P @ values_old`` (values one row per point).
+    """
+    tau = collocation_points(old.degree, old.scheme)
+    s = new.nodes()[new.collocation_index()]
+    n, d = old.intervals, old.degree
+    k = np.minimum((s * n).astype(int), n - 1)
+    loc = s * n - k
+    P = np.zeros((s.size, n * d))
+    for j in range(d):
+        basis = np.ones_like(loc)
+        for r in range(d):
+            if r != j:
+                basis *= (loc - tau[r]) / (tau[j] - tau[r])
+        P[np.arange(s.size), k * d + j] = basis
+    return P

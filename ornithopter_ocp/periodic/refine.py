@@ -104,7 +104,7 @@ def _phase(problem: PeriodicBVP, z_ref: np.ndarray):
 
 
 def solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: float,
-               fallback: bool = True) -> BvpSolution:
+               fallback: bool = True, source: tuple | None = None) -> BvpSolution:
     """One solve of ``problem`` from ``guess`` (no verification, no refinement).
 
     Parameters
@@ -123,10 +123,13 @@ def solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: f
         Residual tolerance of Newton's method.
     fallback : bool
         Let a square problem fall back to IPOPT when Newton's method does not converge.
+    source : (PeriodicBVP, BvpSolution), optional
+        The solve on another mesh that ``guess`` comes from: Newton starts from its ODE Jacobians, interpolated
+        (:meth:`PeriodicBVP.prolonged_factorisation`).
     """
     z0 = problem.guess_vector(guess)
     par = problem.par_vector(p, targets, start, phase=_phase(problem, z0))
-    return problem.solve(z0, par, tol=tol, fallback=fallback)
+    return problem.solve(z0, par, tol=tol, fallback=fallback, source=source)
 
 
 def _as_guess(sol: BvpSolution, mesh: Mesh) -> NodeGuess:
@@ -188,7 +191,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     kw = dict(free=free, targets=tnames, objective=objective, ipopt_options=ipopt_options)
     sols, meshes = [], []
     iters, t_solve, t_build = 0, 0.0, 0.0
-    current = guess
+    current, source = guess, None
     if coarse is not None and guess.mesh is None and coarse != mesh:
         prob = cache.problem(coarse, **kw)
         t_build += cache.build_time(prob)
@@ -196,12 +199,12 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(coarse)
         if sol.converged:
-            current = _as_guess(sol, coarse)
+            current, source = _as_guess(sol, coarse), (prob, sol)
     m = mesh
     while True:
         prob = cache.problem(m, **kw)
         t_build += cache.build_time(prob)
-        sol = solve_once(prob, current, p, tvals, start, newton_tol, fallback)
+        sol = solve_once(prob, current, p, tvals, start, newton_tol, fallback, source)
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(m)
         sols.append(sol)
@@ -211,7 +214,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
         passed = all(c.passed for c in checks)
         if not sol.converged or passed or not verify or len(sols) > max_refinements:
             break
-        current = _as_guess(sol, m)
+        current, source = _as_guess(sol, m), (prob, sol)
         m = m.refined()
     diagnostics = {"intervals": float(meshes[-1].intervals), "refinements": float(len(sols) - 1)}
     if len(sols) > 1 and sols[-1].converged and sols[-2].converged:
