@@ -1,4 +1,5 @@
-"""A CasADi Function mapped over many points and evaluated straight into NumPy arrays.
+"""CasADi Functions evaluated straight from and into NumPy arrays: one mapped over many points
+(:class:`BufferedMap`) and any Function by its nonzeros (:class:`BufferedFunction`).
 
 Calling a mapped Function from Python converts every input to a ``DM`` and every output back; for the
 vehicle's compiled Jacobian at 576 points that is about 2 ms of a 6 ms call (20 736 output numbers).
@@ -14,7 +15,7 @@ import threading
 import casadi as ca
 import numpy as np
 
-__all__ = ["BufferedMap"]
+__all__ = ["BufferedMap", "BufferedFunction"]
 
 
 class BufferedMap:
@@ -83,3 +84,53 @@ class BufferedMap:
             if self._buffer.ret() != 0:
                 raise RuntimeError(f"evaluation of {self.function.name()!r} failed (return code {self._buffer.ret()})")
             return {name: r.copy() for name, r in self._res.items()}
+
+
+class BufferedFunction:
+    """A CasADi Function evaluated straight from and into NumPy arrays of nonzeros.
+
+    Each input is given by its nonzeros (a dense input: its entries, column-major) and each output comes back
+    as its nonzeros, with no ``DM`` on the way: measured 0.12-0.2 ms less per residual of a 284-1124 unknown
+    collocation problem (0.6 -> 0.48 and 2.06 -> 1.86 ms), about 0.3-0.9 ms less per Jacobian.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        Any Function (inputs and outputs of any sparsity).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> x = ca.SX.sym("x", 2)
+    >>> f = BufferedFunction(ca.Function("f", [x], [ca.sin(x), ca.jacobian(ca.sin(x), x)]))
+    >>> value, jac_nonzeros = f([0.0, 1.0])
+    >>> jac_nonzeros.size                                  # the diagonal's two nonzeros
+    2
+    """
+
+    def __init__(self, fn: ca.Function):
+        self.function = fn
+        self._buffer, self._eval = fn.buffer()
+        self._args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self._res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        for i, a in enumerate(self._args):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(self._res):
+            self._buffer.set_res(i, memoryview(r))
+        self._lock = threading.Lock()
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        """The outputs' nonzeros (copies) at the inputs' nonzeros ``args`` (one array_like per input)."""
+        if len(args) != len(self._args):
+            raise ValueError(f"{len(args)} inputs for {self.function.name()!r}; expected {len(self._args)}")
+        with self._lock:
+            for i, (a, v) in enumerate(zip(self._args, args)):
+                v = np.asarray(v, float).ravel()
+                if v.size != a.size:
+                    raise ValueError(f"input {self.function.name_in(i)!r} of {self.function.name()!r} has "
+                                     f"{v.size} values; expected {a.size}")
+                a[...] = v
+            self._eval()
+            if self._buffer.ret() != 0:
+                raise RuntimeError(f"evaluation of {self.function.name()!r} failed (return code {self._buffer.ret()})")
+            return [r.copy() for r in self._res]
