@@ -271,7 +271,7 @@ def test_the_requested_mesh_starts_from_the_coarse_solution_s_ode_jacobians(monk
     prolonged = oo.periodic_orbit(_duffing_mx(), [1.0, 0.0], period=T, p=[0.3], transient=2.0)
     n_fine = engine_of(_duffing_mx(), period=T).problem(DEFAULT_ORBIT_MESH).nz
     assert prolonged.success and prolonged.mesh == DEFAULT_ORBIT_MESH and sizes and n_fine not in sizes
-    monkeypatch.setattr(PeriodicBVP, "prolonged_factorisation", lambda *args: None)
+    monkeypatch.setattr(PeriodicBVP, "prolonged_start", lambda *args: None)
     clear_engines()
     exact = oo.periodic_orbit(_duffing_mx(), [1.0, 0.0], period=T, p=[0.3], transient=2.0)
     assert exact.success and n_fine in sizes

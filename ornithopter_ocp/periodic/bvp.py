@@ -24,6 +24,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from ..core.buffered import BufferedFunction
 from ..core.model import ModelDescription
 from ..core.solver import NlpSolver
 from ..core.system import PeriodicSystem
@@ -129,6 +130,7 @@ class PeriodicBVP:
         self._layout = {"p": npar, "targets": len(self.targets), "start": len(eq["cyc"])}
         self._means = ca.Function("cycle_means", [z, par], [eq["means"], eq["p_eff"], eq["period"]], ["z", "par"],
                                   ["means", "p", "period"])
+        self._means_buffered = BufferedFunction(self._means)
         self.residual = ca.Function("bvp_residual", [z, par], [g], ["z", "par"], ["g"])
         self._nlp = {"x": z, "p": par, "g": g}
         self._ipopt_options = dict(ipopt_options or {})
@@ -309,18 +311,19 @@ class PeriodicBVP:
         return np.concatenate([np.zeros((len(idx), 1)), np.cumsum(inc, axis=1)], axis=1)
 
     # ------------------------------------------------------------------ solving
-    def prolonged_factorisation(self, z0: np.ndarray, par: np.ndarray, source: "PeriodicBVP", solution: BvpSolution):
-        """A factorisation of this problem's Jacobian at ``z0`` with the ODE's Jacobians of a ``solution`` of
-        ``source`` (the same problem on another mesh) interpolated onto this mesh's collocation points (see
-        bvp_split): a Newton start that does not evaluate the ODE's Jacobian on this mesh. None when either
-        problem has no compiled ODE apart or the solution no parameter vector."""
+    def prolonged_start(self, z0: np.ndarray, par: np.ndarray, source: "PeriodicBVP", solution: BvpSolution):
+        """``(factorisation, residual)`` at ``z0`` of this problem's Jacobian with the ODE's Jacobians of a
+        ``solution`` of ``source`` (the same problem on another mesh) interpolated onto this mesh's collocation
+        points (see bvp_split): a Newton start that does not evaluate the ODE's Jacobian on this mesh. None when
+        either problem has no compiled ODE apart or the solution no parameter vector."""
         if self.split is None or source.split is None or solution.par is None:
             return None
         values = prolongation(source.mesh, self.mesh) @ source.split.point_values(solution.z, solution.par)
         if values.size != self.split.assembled.sparsity_in(2).nnz():  # another layout of the parameters
             return None
+        r, J = self.split.prolonged(z0, par, values)
         try:
-            return self.newton.factorize(self.newton.matrix(self.split.prolonged(z0, par, values)[1]))
+            return self.newton.factorize(self.newton.matrix(J)), r
         except RuntimeError:  # singular
             return None
 
@@ -329,7 +332,7 @@ class PeriodicBVP:
         """Solve from ``z0``: Newton for square problems (IPOPT when Newton does not converge and
         ``fallback``), IPOPT otherwise; never raises on failure (the solution says ``converged``). ``source``
         ``(problem, solution)``: ``z0`` comes from that solution on another mesh, and Newton starts from the
-        :meth:`prolonged_factorisation` (its steps taken while they contract tenfold, then fresh Jacobians)."""
+        :meth:`prolonged_start` (its steps taken while they contract tenfold, then fresh Jacobians)."""
         lo, hi = self.bounds()
         z0 = np.asarray(z0, float)
         iters, dt, status, lu, lam_out, g = 0, 0.0, "", None, None, None
@@ -340,10 +343,11 @@ class PeriodicBVP:
             t0 = time.perf_counter()
             last = getattr(self, "_last", None)
             lu0 = last[1] if last is not None and np.array_equal(last[0], z0[:self.nw]) else None
+            r0 = None
             if lu0 is None and source is not None:
-                lu0 = self.prolonged_factorisation(z0, par, *source)
+                lu0, r0 = self.prolonged_start(z0, par, *source) or (None, None)
             t_start = time.perf_counter() - t0
-            res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi, lu0=lu0)
+            res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi, lu0=lu0, r0=r0)
             z, ok, status, iters, dt, lu = (res.z, res.converged, f"newton: {res.status}", res.iterations,
                                             res.solve_time_s + t_start, res.lu)
             g = res.r
@@ -367,7 +371,7 @@ class PeriodicBVP:
         if g is None:  # Newton's last residual is at z; otherwise evaluate it
             g = np.asarray(self.residual(z, par), float).ravel()
         residuals = {name: float(np.abs(g[sl]).max()) for name, sl in self.groups.items() if g[sl].size}
-        means, p, period = (np.asarray(v, float).ravel() for v in self._means(z, par))
+        means, p, period = self._means_buffered(z, par)
         W = z[:self.nw].reshape(self.mesh.points, self.nxa).T
         out = BvpSolution(z=z, converged=bool(ok and np.all(np.isfinite(z))), status=status, method=method,
                           iterations=iters, solve_time_s=dt, residuals=residuals, s=self.mesh.nodes(), X=W[:self.nx],

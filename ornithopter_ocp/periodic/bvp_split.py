@@ -32,17 +32,19 @@ Jacobian on the finer mesh. Nothing here knows about ornithopters.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from ..core.buffered import BufferedFunction
 from .collocation import Transcription
 
 __all__ = ["NewtonFunctions", "split_newton_functions"]
 
 
-class NewtonFunctions(NamedTuple):
+@dataclass
+class NewtonFunctions:
     """The Functions Newton's method calls on a collocation problem with a compiled ODE."""
 
     residual: ca.Function  #: ``(z, par) -> g``
@@ -51,16 +53,19 @@ class NewtonFunctions(NamedTuple):
     assembled: ca.Function  #: ``(z, par, df_col) -> (g, dg/dz)``: the Jacobian from given point Jacobians
     points: int  #: number of collocation points
 
+    def __post_init__(self) -> None:
+        self._point_jacobians = BufferedFunction(self.point_jacobians)
+        self._assembled = BufferedFunction(self.assembled)
+
     def point_values(self, z: np.ndarray, par: np.ndarray) -> np.ndarray:
         """The nonzeros of the ODE's Jacobian at each collocation point at ``(z, par)`` (points x nonzeros)."""
-        return np.asarray(self.point_jacobians(z, par).nonzeros(), float).reshape(self.points, -1)
+        return self._point_jacobians(z, par)[0].reshape(self.points, -1)
 
     def prolonged(self, z: np.ndarray, par: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(g, nonzeros of dg/dz)`` at ``(z, par)`` with the point Jacobians ``values`` (points x nonzeros,
         as :meth:`point_values`) in place of the ODE's own there."""
-        df = ca.DM(self.assembled.sparsity_in(2), np.ascontiguousarray(values, float).ravel())
-        g, J = self.assembled(z, par, df)
-        return np.asarray(g, float).ravel(), np.asarray(J.nonzeros(), float)
+        g, J = self._assembled(z, par, values)
+        return g, J
 
 
 def split_newton_functions(ode: ca.Function, tr_mx: Transcription, eq: dict) -> NewtonFunctions:

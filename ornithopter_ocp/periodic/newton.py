@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..core.buffered import BufferedFunction
 from ..core.interrupts import interruptible
 
 __all__ = ["NewtonResult", "SparseNewton"]
@@ -55,6 +56,8 @@ class SparseNewton:
     def __init__(self, residual: ca.Function, jacobian: ca.Function):
         self.residual = residual
         self.jacobian = jacobian
+        # evaluated from and into NumPy arrays (no DM conversions: core.buffered)
+        self._residual, self._jacobian = BufferedFunction(residual), BufferedFunction(jacobian)
         pattern = jacobian.sparsity_out(1)
         if pattern.size1() != pattern.size2():
             raise ValueError(f"Jacobian of {residual.name()!r} is {pattern.size1()} x {pattern.size2()}; expected "
@@ -71,8 +74,12 @@ class SparseNewton:
 
     def evaluate(self, z: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, sp.csc_matrix]:
         """Residual and Jacobian at z."""
-        r, J = self.jacobian(z, par)
-        return np.asarray(r, dtype=float).ravel(), self.matrix(np.asarray(J.nonzeros(), dtype=float))
+        r, J = self._jacobian(z, par)
+        return r, self.matrix(J)
+
+    def value(self, z: np.ndarray, par: np.ndarray) -> np.ndarray:
+        """Residual at z."""
+        return self._residual(z, par)[0]
 
     def factorize(self, J: sp.csc_matrix):
         """LU factorisation reusing the column ordering found the first time."""
@@ -98,7 +105,7 @@ class SparseNewton:
         if not np.all(np.isfinite(dz)) or _fraction_to_boundary(z, dz, lo, hi) < 1.0:
             return False, None, None, None, None
         z_try = z + dz
-        r_try = np.asarray(self.residual(z_try, par), dtype=float).ravel()
+        r_try = self.value(z_try, par)
         if not np.all(np.isfinite(r_try)):
             return False, None, None, None, None
         dz_bar = self.step(lu, r_try)
@@ -109,7 +116,7 @@ class SparseNewton:
         """Deuflhard's damping of the step ``dz``: ``(accepted, lam, z_try, r_try, dz_bar, norm_bar)``."""
         while lam >= min_damping:
             z_try = z + lam * dz
-            r_try = np.asarray(self.residual(z_try, par), dtype=float).ravel()
+            r_try = self.value(z_try, par)
             if np.all(np.isfinite(r_try)):
                 dz_bar = self.step(lu, r_try)
                 norm_bar = float(np.linalg.norm(dz_bar / w))
@@ -124,7 +131,7 @@ class SparseNewton:
         return False, lam, None, None, None, None
 
     def solve(self, z0, par, *, tol: float = 1e-10, max_iter: int = 30, lower=None, upper=None,
-              min_damping: float = 1e-4, scale=None, lu0=None) -> NewtonResult:
+              min_damping: float = 1e-4, scale=None, lu0=None, r0=None) -> NewtonResult:
         """Solve from ``z0``.
 
         The damping follows Deuflhard's natural monotonicity test: a step fraction lambda is accepted
@@ -152,6 +159,8 @@ class SparseNewton:
         lu0 : factorisation, optional
             A factorisation of a nearby Jacobian (the previous solve's, for warm starts): the first steps
             are simplified-Newton steps with it while they contract tenfold, then fresh Jacobians.
+        r0 : array_like, optional
+            ``F(z0, par)`` when already known (with ``lu0``): not evaluated again.
         """
         t0 = time.perf_counter()
         z = np.array(z0, dtype=float).ravel().copy()
@@ -166,7 +175,8 @@ class SparseNewton:
         lam = 1.0
         with interruptible() as guard:
             if lu0 is not None:
-                r, J = np.asarray(self.residual(z, par), dtype=float).ravel(), None
+                r = self.value(z, par) if r0 is None else np.asarray(r0, dtype=float).ravel()
+                J = None
                 lu = lu0
                 dz_next = self.step(lu0, r)  # a simplified-Newton correction to take instead of a new Jacobian
             else:

@@ -125,7 +125,7 @@ def solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: f
         Let a square problem fall back to IPOPT when Newton's method does not converge.
     source : (PeriodicBVP, BvpSolution), optional
         The solve on another mesh that ``guess`` comes from: Newton starts from its ODE Jacobians, interpolated
-        (:meth:`PeriodicBVP.prolonged_factorisation`).
+        (:meth:`PeriodicBVP.prolonged_start`).
     """
     z0 = problem.guess_vector(guess)
     par = problem.par_vector(p, targets, start, phase=_phase(problem, z0))
