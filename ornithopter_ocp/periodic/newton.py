@@ -165,8 +165,9 @@ class SparseNewton:
         t0 = time.perf_counter()
         z = np.array(z0, dtype=float).ravel().copy()
         par = np.asarray(par, dtype=float).ravel()
-        lo = None if lower is None else np.asarray(lower, float)
-        hi = None if upper is None else np.asarray(upper, float)
+        # infinite bounds are no bounds (no fraction to the boundary to compute at every step)
+        lo = None if lower is None or not np.isfinite(lower).any() else np.asarray(lower, float)
+        hi = None if upper is None or not np.isfinite(upper).any() else np.asarray(upper, float)
         w = np.maximum(np.abs(z), 1.0) if scale is None else np.maximum(np.asarray(scale, float), 1e-12)
         history: list[float] = []
         lu = None
