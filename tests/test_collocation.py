@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from ornithopter_ocp.core.solver import NlpSolver
-from ornithopter_ocp.periodic.collocation import Mesh, Transcription, coefficients, collocation_points, prolongation
+from ornithopter_ocp.periodic.bvp_split import prolongation
+from ornithopter_ocp.periodic.collocation import Mesh, Transcription, coefficients, collocation_points
 
 SCHEMES = ("legendre", "radau")
 

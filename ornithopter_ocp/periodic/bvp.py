@@ -28,9 +28,9 @@ from ..core.buffered import BufferedFunction
 from ..core.model import ModelDescription
 from ..core.solver import NlpSolver
 from ..core.system import PeriodicSystem
-from .bvp_split import split_newton_functions
+from .bvp_split import prolongation, split_newton_functions
 from .bvp_system import BvpSolution, NodeGuess
-from .collocation import Mesh, Transcription, coefficients, interpolate_nodes, prolongation
+from .collocation import Mesh, Transcription, coefficients, interpolate_nodes
 from .newton import SparseNewton
 
 __all__ = ["PeriodicSystem", "PeriodicBVP", "BvpSolution", "NodeGuess"]

@@ -25,7 +25,7 @@ on two threads against 2.1 ms serial, its Jacobian 16 ms at best and 23 ms media
 repeated ``periodic_orbit`` call 116 -> 84 ms median (the same orbits to the last bit).
 
 The point Jacobians ``DF`` are also available apart (:class:`NewtonFunctions`): those of a solution on one mesh,
-interpolated onto the collocation points of another (:func:`~ornithopter_ocp.periodic.collocation.prolongation`),
+interpolated onto the collocation points of another (:func:`prolongation`),
 assemble an approximate Jacobian there (:meth:`NewtonFunctions.prolonged`) without evaluating the library's
 Jacobian on the finer mesh. Nothing here knows about ornithopters.
 """
@@ -33,14 +33,15 @@ Jacobian on the finer mesh. Nothing here knows about ornithopters.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
 from ..core.buffered import BufferedFunction
-from .collocation import Transcription
+from .collocation import Mesh, Transcription, collocation_points
 
-__all__ = ["NewtonFunctions", "split_newton_functions"]
+__all__ = ["NewtonFunctions", "split_newton_functions", "prolongation"]
 
 
 @dataclass
@@ -128,3 +129,41 @@ def split_newton_functions(ode: ca.Function, tr_mx: Transcription, eq: dict) -> 
     assembled = ca.Function("bvp_jacobian_from_points", [zm, pm, dfm], [gm, assembly(zm, pm, Fm, dfm)],
                             ["z", "par", "df_col"], ["g", "jac_g_z"])
     return NewtonFunctions(residual, jacobian, point_jacobians, assembled, int(ncol))
+
+
+def prolongation(old: Mesh, new: Mesh) -> np.ndarray:
+    """The interpolation of values at the collocation points of ``old`` onto those of ``new``.
+
+    Within each interval of ``old`` the values are the degree d - 1 Lagrange polynomial through its d
+    collocation points (slightly extrapolated towards the interval's ends).
+
+    Parameters
+    ----------
+    old, new : Mesh
+        The meshes (any intervals, degrees and schemes).
+
+    Returns
+    -------
+    ndarray (new collocation points, old collocation points)
+        ``P`` with ``values_new = P @ values_old`` (values one row per point); read-only (kept for the next
+        call with these meshes).
+    """
+    return _prolongation(old, new)
+
+
+@lru_cache(maxsize=64)
+def _prolongation(old: Mesh, new: Mesh) -> np.ndarray:
+    tau = collocation_points(old.degree, old.scheme)
+    s = new.nodes()[new.collocation_index()]
+    n, d = old.intervals, old.degree
+    k = np.minimum((s * n).astype(int), n - 1)
+    loc = s * n - k
+    P = np.zeros((s.size, n * d))
+    for j in range(d):
+        basis = np.ones_like(loc)
+        for r in range(d):
+            if r != j:
+                basis *= (loc - tau[r]) / (tau[j] - tau[r])
+        P[np.arange(s.size), k * d + j] = basis
+    P.setflags(write=False)
+    return P

@@ -20,7 +20,7 @@ import numpy as np
 from ..core.parallel import MAP_THREADS, map_threads  # noqa: F401  (their home before core/)
 
 __all__ = ["map_threads", "collocation_points", "CollocationCoefficients", "coefficients", "Transcription", "Mesh", "interpolate_nodes",
-           "prolongation", "MAX_DEGREE"]
+           "MAX_DEGREE"]
 
 #: the highest collocation degree (CasADi's Legendre and Radau points stop at 9)
 MAX_DEGREE = 9
@@ -39,7 +39,12 @@ def collocation_points(degree: int, scheme: str) -> np.ndarray:
         raise ValueError(f"scheme = {scheme!r}; expected 'legendre' or 'radau'")
     if not 1 <= int(degree) <= MAX_DEGREE:
         raise ValueError(f"degree = {degree}; expected an integer in [1, {MAX_DEGREE}] (CasADi's collocation points)")
-    return np.array(ca.collocation_points(int(degree), scheme))
+    return _points(int(degree), scheme).copy()
+
+
+@lru_cache(maxsize=None)
+def _points(degree: int, scheme: str) -> np.ndarray:
+    return np.array(ca.collocation_points(degree, scheme))
 
 
 @dataclass(frozen=True)
@@ -281,8 +286,7 @@ class Mesh:
 
     def nodes(self) -> np.ndarray:
         """Normalised node times s in [0, 1] (interval starts, collocation points, the end)."""
-        tau = np.concatenate([[0.0], collocation_points(self.degree, self.scheme)])
-        return np.concatenate([(k + tau) / self.intervals for k in range(self.intervals)] + [[1.0]])
+        return _nodes(self).copy()
 
     def collocation_index(self) -> np.ndarray:
         """Positions of the collocation points among the nodes (interval by interval)."""
@@ -324,6 +328,12 @@ class Mesh:
         return cls(int(d["intervals"]), int(d["degree"]), d.get("scheme", "legendre"))
 
 
+@lru_cache(maxsize=64)
+def _nodes(mesh: Mesh) -> np.ndarray:
+    tau = np.concatenate([[0.0], collocation_points(mesh.degree, mesh.scheme)])
+    return np.concatenate([(k + tau) / mesh.intervals for k in range(mesh.intervals)] + [[1.0]])
+
+
 def interpolate_nodes(mesh: Mesh, X: np.ndarray, s: np.ndarray) -> np.ndarray:
     """The collocation polynomial of a solution on ``mesh`` (nodes X, nx x points) at normalised times s.
 
@@ -356,33 +366,3 @@ def interpolate_nodes(mesh: Mesh, X: np.ndarray, s: np.ndarray) -> np.ndarray:
     out[:, at_end] = X[:, [-1]]
     return out
 
-
-def prolongation(old: Mesh, new: Mesh) -> np.ndarray:
-    """The interpolation of values at the collocation points of ``old`` onto those of ``new``.
-
-    Within each interval of ``old`` the values are the degree d - 1 Lagrange polynomial through its d
-    collocation points (slightly extrapolated towards the interval's ends).
-
-    Parameters
-    ----------
-    old, new : Mesh
-        The meshes (any intervals, degrees and schemes).
-
-    Returns
-    -------
-    ndarray (new collocation points, old collocation points)
-        ``P`` with ``values_new = P @ values_old`` (values one row per point).
-    """
-    tau = collocation_points(old.degree, old.scheme)
-    s = new.nodes()[new.collocation_index()]
-    n, d = old.intervals, old.degree
-    k = np.minimum((s * n).astype(int), n - 1)
-    loc = s * n - k
-    P = np.zeros((s.size, n * d))
-    for j in range(d):
-        basis = np.ones_like(loc)
-        for r in range(d):
-            if r != j:
-                basis *= (loc - tau[r]) / (tau[j] - tau[r])
-        P[np.arange(s.size), k * d + j] = basis
-    return P
