@@ -67,6 +67,7 @@ class SparseNewton:
         self._indptr = np.asarray(colind, dtype=np.int32)
         self._indices = np.asarray(row, dtype=np.int32)
         self._perm: np.ndarray | None = None
+        self._permuted = None  # (ordering, nonzero order, row indices, column starts) of the permuted pattern
 
     def matrix(self, values: np.ndarray) -> sp.csc_matrix:
         """The Jacobian as a SciPy CSC matrix from its nonzeros."""
@@ -84,13 +85,21 @@ class SparseNewton:
     def factorize(self, J: sp.csc_matrix):
         """LU factorisation reusing the column ordering found the first time."""
         if self._perm is None:
-            lu = spla.splu(J, permc_spec="COLAMD")
-            self._perm = np.asarray(lu.perm_c)
-            # re-factor on the permuted matrix so that later factorisations are identical in form
-            lu = spla.splu(J[:, self._perm], permc_spec="NATURAL")
-        else:
-            lu = spla.splu(J[:, self._perm], permc_spec="NATURAL")
-        return lu
+            self._perm = np.asarray(spla.splu(J, permc_spec="COLAMD").perm_c)
+        # on the permuted matrix (natural order), so that every factorisation is identical in form
+        return spla.splu(self._permute(J), permc_spec="NATURAL")
+
+    def _permute(self, J: sp.csc_matrix) -> sp.csc_matrix:
+        """``J[:, perm]``, straight from the nonzeros when J has the Jacobian's own pattern."""
+        if self._permuted is None or self._permuted[0] is not self._perm:
+            counts = np.diff(self._indptr)[self._perm]
+            take = np.concatenate([np.arange(self._indptr[c], self._indptr[c + 1]) for c in self._perm])
+            self._permuted = (self._perm, take, self._indices[take],
+                              np.concatenate([[0], np.cumsum(counts)]).astype(np.int32))
+        _, take, indices, indptr = self._permuted
+        if J.nnz == take.size and np.array_equal(J.indptr, self._indptr) and np.array_equal(J.indices, self._indices):
+            return sp.csc_matrix((J.data[take], indices, indptr), shape=J.shape)
+        return J[:, self._perm]
 
     def step(self, lu, r: np.ndarray) -> np.ndarray:
         """Newton step ``-J^{-1} r`` from a factorisation of :meth:`factorize`."""
