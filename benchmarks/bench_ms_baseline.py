@@ -186,8 +186,9 @@ def main(argv=None) -> int:
     check = Check(model, p)
     print(f"paper trim: tail pitch {math.degrees(trim.tail_pitch):.4f} deg, {trim.means['airspeed']:.4f} m/s, "
           f"period {T:g} s; guess: its periodic states x {GUESS_SCALE:g}; scan {SCAN_DEG[0]:g} ... "
-          f"{SCAN_DEG[-1]:g} deg ({len(SCAN_DEG)} orbits); flow {'compiled' if comp.compiled else 'SX'}, "
-          f"{map_threads()} threads; accuracy: re-integrated periodicity <= {PERIODICITY_TOL:g}")
+          f"{SCAN_DEG[-1]:g} deg ({len(SCAN_DEG)} orbits); flow {'compiled' if comp.compiled else 'SX'}, the "
+          f"baseline's segments mapped on {map_threads()} threads (the package's collocation points serially); "
+          f"accuracy: re-integrated periodicity <= {PERIODICITY_TOL:g}")
 
     lib = library_scan(lib_ode, T, x_guess, args.rounds)
     med = lib["repeated"]["median_s"]
