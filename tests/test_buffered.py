@@ -7,7 +7,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ornithopter_ocp.core.buffered import BufferedMap
+from ornithopter_ocp.core.buffered import BufferedFunction, BufferedMap
 
 
 @pytest.fixture(scope="module")
@@ -50,3 +50,19 @@ def test_bad_shapes_are_named(fn):
         bm(np.zeros(10), np.zeros((3, 10)), np.zeros(2))
     with pytest.raises(ValueError, match="2 inputs"):
         bm(np.zeros(10), np.zeros((10, 3)))
+
+
+def test_a_buffered_function_gives_the_nonzeros_of_a_direct_call_for_sparse_inputs_and_outputs():
+    """BufferedFunction: inputs by their nonzeros (a sparse one too), outputs as their nonzeros, equal to the
+    DM call to the last bit; a wrong number of values is refused."""
+    x = ca.SX.sym("x", 3)
+    d = ca.SX.sym("d", ca.Sparsity.diag(3))
+    f = ca.Function("f", [x, d], [ca.sin(x) * 2, ca.mtimes(d, ca.jacobian(ca.sin(x) * x[0], x))])
+    buffered = BufferedFunction(f)
+    xv, dv = np.array([0.3, -1.2, 2.0]), np.array([1.5, -0.5, 2.5])
+    value, jac = buffered(xv, dv)
+    ref = f(xv, ca.DM(ca.Sparsity.diag(3), dv))
+    assert np.array_equal(value, np.asarray(ref[0]).ravel())
+    assert np.array_equal(jac, np.asarray(ref[1].nonzeros()))
+    with pytest.raises(ValueError, match="has 2 values; expected 3"):
+        buffered(xv, dv[:2])
