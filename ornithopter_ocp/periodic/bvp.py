@@ -24,10 +24,11 @@ import time
 import casadi as ca
 import numpy as np
 
+from ..core.buffered import BufferedFunction
 from ..core.model import ModelDescription
 from ..core.solver import NlpSolver
 from ..core.system import PeriodicSystem
-from .bvp_split import split_newton_functions
+from .bvp_split import prolongation, split_newton_functions
 from .bvp_system import BvpSolution, NodeGuess
 from .collocation import Mesh, Transcription, coefficients, interpolate_nodes
 from .newton import SparseNewton
@@ -129,18 +130,20 @@ class PeriodicBVP:
         self._layout = {"p": npar, "targets": len(self.targets), "start": len(eq["cyc"])}
         self._means = ca.Function("cycle_means", [z, par], [eq["means"], eq["p_eff"], eq["period"]], ["z", "par"],
                                   ["means", "p", "period"])
+        self._means_buffered = BufferedFunction(self._means)
         self.residual = ca.Function("bvp_residual", [z, par], [g], ["z", "par"], ["g"])
         self._nlp = {"x": z, "p": par, "g": g}
         self._ipopt_options = dict(ipopt_options or {})
         self._nlp_solver = None
+        self.split = None  #: the NewtonFunctions of a compiled ode (point Jacobians apart), else None
         if self.square:
             if sysm.expandable:
                 J = ca.vertcat(ca.jacobian(eq["g_sparse"], z), *[r.T for _, _, r in eq["linear"]])
                 jac = ca.Function("bvp_jacobian", [z, par], [g, J], ["z", "par"], ["g", "jac_g_z"])
             else:
                 # the compiled ode evaluated apart from the equations' algebra (SX): see bvp_split
-                self.residual, jac = split_newton_functions(ode, tr, self._equations(transcribe("SX", True),
-                                                                                     ca.SX.sym))
+                self.split = split_newton_functions(ode, tr, self._equations(transcribe("SX", True), ca.SX.sym))
+                self.residual, jac = self.split.residual, self.split.jacobian
             self.newton = SparseNewton(self.residual, jac)
             self._nlp["f"] = 0.0 * g[0]
         else:
@@ -308,10 +311,28 @@ class PeriodicBVP:
         return np.concatenate([np.zeros((len(idx), 1)), np.cumsum(inc, axis=1)], axis=1)
 
     # ------------------------------------------------------------------ solving
+    def prolonged_start(self, z0: np.ndarray, par: np.ndarray, source: "PeriodicBVP", solution: BvpSolution):
+        """``(factorisation, residual)`` at ``z0`` of this problem's Jacobian with the ODE's Jacobians of a
+        ``solution`` of ``source`` (the same problem on another mesh) interpolated onto this mesh's collocation
+        points (see bvp_split): a Newton start that does not evaluate the ODE's Jacobian on this mesh. None when
+        either problem has no compiled ODE apart or the solution no parameter vector."""
+        if self.split is None or source.split is None or solution.par is None:
+            return None
+        values = prolongation(source.mesh, self.mesh) @ source.split.point_values(solution.z, solution.par)
+        if values.size != self.split.assembled.sparsity_in(2).nnz():  # another layout of the parameters
+            return None
+        r, J = self.split.prolonged(z0, par, values)
+        try:
+            return self.newton.factorize(self.newton.matrix(J)), r
+        except RuntimeError:  # singular
+            return None
+
     def solve(self, z0: np.ndarray, par: np.ndarray, *, tol: float = 1e-10, max_iter: int | None = None,
-              lam: tuple | None = None, fallback: bool = True) -> BvpSolution:
+              lam: tuple | None = None, fallback: bool = True, source: tuple | None = None) -> BvpSolution:
         """Solve from ``z0``: Newton for square problems (IPOPT when Newton does not converge and
-        ``fallback``), IPOPT otherwise; never raises on failure (the solution says ``converged``)."""
+        ``fallback``), IPOPT otherwise; never raises on failure (the solution says ``converged``). ``source``
+        ``(problem, solution)``: ``z0`` comes from that solution on another mesh, and Newton starts from the
+        :meth:`prolonged_start` (its steps taken while they contract tenfold, then fresh Jacobians)."""
         lo, hi = self.bounds()
         z0 = np.asarray(z0, float)
         iters, dt, status, lu, lam_out, g = 0, 0.0, "", None, None, None
@@ -319,11 +340,16 @@ class PeriodicBVP:
         if self.square:
             # a warm step from this problem's last converged solution starts from its factorisation (checked
             # by its contraction); only then, so that a result depends on its start alone, not on history
+            t0 = time.perf_counter()
             last = getattr(self, "_last", None)
             lu0 = last[1] if last is not None and np.array_equal(last[0], z0[:self.nw]) else None
-            res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi, lu0=lu0)
+            r0 = None
+            if lu0 is None and source is not None:
+                lu0, r0 = self.prolonged_start(z0, par, *source) or (None, None)
+            t_start = time.perf_counter() - t0
+            res = self.newton.solve(z0, par, tol=tol, max_iter=max_iter or 30, lower=lo, upper=hi, lu0=lu0, r0=r0)
             z, ok, status, iters, dt, lu = (res.z, res.converged, f"newton: {res.status}", res.iterations,
-                                            res.solve_time_s, res.lu)
+                                            res.solve_time_s + t_start, res.lu)
             g = res.r
             self._last = (z[:self.nw].copy(), lu) if ok and lu is not None else None
             method = "newton"
@@ -345,11 +371,12 @@ class PeriodicBVP:
         if g is None:  # Newton's last residual is at z; otherwise evaluate it
             g = np.asarray(self.residual(z, par), float).ravel()
         residuals = {name: float(np.abs(g[sl]).max()) for name, sl in self.groups.items() if g[sl].size}
-        means, p, period = (np.asarray(v, float).ravel() for v in self._means(z, par))
+        means, p, period = self._means_buffered(z, par)
         W = z[:self.nw].reshape(self.mesh.points, self.nxa).T
         out = BvpSolution(z=z, converged=bool(ok and np.all(np.isfinite(z))), status=status, method=method,
                           iterations=iters, solve_time_s=dt, residuals=residuals, s=self.mesh.nodes(), X=W[:self.nx],
-                          p=p, period=float(period[0]), means=dict(zip(self.quad_outputs, means.tolist())), lu=lu)
+                          p=p, period=float(period[0]), means=dict(zip(self.quad_outputs, means.tolist())), lu=lu,
+                          par=np.asarray(par, float))
         out.lam = lam_out
         return out
 

@@ -39,7 +39,12 @@ def collocation_points(degree: int, scheme: str) -> np.ndarray:
         raise ValueError(f"scheme = {scheme!r}; expected 'legendre' or 'radau'")
     if not 1 <= int(degree) <= MAX_DEGREE:
         raise ValueError(f"degree = {degree}; expected an integer in [1, {MAX_DEGREE}] (CasADi's collocation points)")
-    return np.array(ca.collocation_points(int(degree), scheme))
+    return _points(int(degree), scheme).copy()
+
+
+@lru_cache(maxsize=None)
+def _points(degree: int, scheme: str) -> np.ndarray:
+    return np.array(ca.collocation_points(degree, scheme))
 
 
 @dataclass(frozen=True)
@@ -281,8 +286,7 @@ class Mesh:
 
     def nodes(self) -> np.ndarray:
         """Normalised node times s in [0, 1] (interval starts, collocation points, the end)."""
-        tau = np.concatenate([[0.0], collocation_points(self.degree, self.scheme)])
-        return np.concatenate([(k + tau) / self.intervals for k in range(self.intervals)] + [[1.0]])
+        return _nodes(self).copy()
 
     def collocation_index(self) -> np.ndarray:
         """Positions of the collocation points among the nodes (interval by interval)."""
@@ -324,6 +328,12 @@ class Mesh:
         return cls(int(d["intervals"]), int(d["degree"]), d.get("scheme", "legendre"))
 
 
+@lru_cache(maxsize=64)
+def _nodes(mesh: Mesh) -> np.ndarray:
+    tau = np.concatenate([[0.0], collocation_points(mesh.degree, mesh.scheme)])
+    return np.concatenate([(k + tau) / mesh.intervals for k in range(mesh.intervals)] + [[1.0]])
+
+
 def interpolate_nodes(mesh: Mesh, X: np.ndarray, s: np.ndarray) -> np.ndarray:
     """The collocation polynomial of a solution on ``mesh`` (nodes X, nx x points) at normalised times s.
 
@@ -355,3 +365,4 @@ def interpolate_nodes(mesh: Mesh, X: np.ndarray, s: np.ndarray) -> np.ndarray:
     at_end = s >= 1.0
     out[:, at_end] = X[:, [-1]]
     return out
+

@@ -23,6 +23,11 @@ __all__ = ["ProblemCache", "RefinedSolution", "solve_verified", "solve_once", "P
 
 #: default tolerance of the periodicity residual under independent re-integration
 PERIODICITY_TOL = 1e-8
+#: residual tolerance of the coarse solve of mesh continuation: it only starts the requested mesh's solve, whose
+#: first residual is the coarse mesh's discretisation error (6e-3 for the vehicle's periodic ODE on 10 -> 40
+#: intervals), so converging it further is wasted (1e-10 -> 1e-6: 2-3 fewer coarse Newton steps, the same orbit
+#: to 1e-13)
+COARSE_TOL = 1e-6
 
 
 #: the engine of each system alive (by the system's id; an engine nobody keeps is dropped)
@@ -99,7 +104,7 @@ def _phase(problem: PeriodicBVP, z_ref: np.ndarray):
 
 
 def solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: float,
-               fallback: bool = True) -> BvpSolution:
+               fallback: bool = True, source: tuple | None = None) -> BvpSolution:
     """One solve of ``problem`` from ``guess`` (no verification, no refinement).
 
     Parameters
@@ -118,10 +123,13 @@ def solve_once(problem: PeriodicBVP, guess: NodeGuess, p, targets, start, tol: f
         Residual tolerance of Newton's method.
     fallback : bool
         Let a square problem fall back to IPOPT when Newton's method does not converge.
+    source : (PeriodicBVP, BvpSolution), optional
+        The solve on another mesh that ``guess`` comes from: Newton starts from its ODE Jacobians, interpolated
+        (:meth:`PeriodicBVP.prolonged_start`).
     """
     z0 = problem.guess_vector(guess)
     par = problem.par_vector(p, targets, start, phase=_phase(problem, z0))
-    return problem.solve(z0, par, tol=tol, fallback=fallback)
+    return problem.solve(z0, par, tol=tol, fallback=fallback, source=source)
 
 
 def _as_guess(sol: BvpSolution, mesh: Mesh) -> NodeGuess:
@@ -168,7 +176,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     tol : float
         Periodicity tolerance.
     newton_tol : float
-        Residual tolerance of the solves.
+        Residual tolerance of the solves (the coarse solve: the looser of this and :data:`COARSE_TOL`).
     coarse : Mesh, optional
         The mesh of the first solve from a crude guess (mesh continuation); none when omitted.
     max_refinements : int
@@ -183,20 +191,20 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
     kw = dict(free=free, targets=tnames, objective=objective, ipopt_options=ipopt_options)
     sols, meshes = [], []
     iters, t_solve, t_build = 0, 0.0, 0.0
-    current = guess
+    current, source = guess, None
     if coarse is not None and guess.mesh is None and coarse != mesh:
         prob = cache.problem(coarse, **kw)
         t_build += cache.build_time(prob)
-        sol = solve_once(prob, current, p, tvals, start, newton_tol, fallback)
+        sol = solve_once(prob, current, p, tvals, start, max(newton_tol, COARSE_TOL), fallback)
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(coarse)
         if sol.converged:
-            current = _as_guess(sol, coarse)
+            current, source = _as_guess(sol, coarse), (prob, sol)
     m = mesh
     while True:
         prob = cache.problem(m, **kw)
         t_build += cache.build_time(prob)
-        sol = solve_once(prob, current, p, tvals, start, newton_tol, fallback)
+        sol = solve_once(prob, current, p, tvals, start, newton_tol, fallback, source)
         iters, t_solve = iters + sol.iterations, t_solve + sol.solve_time_s
         meshes.append(m)
         sols.append(sol)
@@ -206,7 +214,7 @@ def solve_verified(cache: ProblemCache, guess: NodeGuess, *, mesh: Mesh, p, free
         passed = all(c.passed for c in checks)
         if not sol.converged or passed or not verify or len(sols) > max_refinements:
             break
-        current = _as_guess(sol, m)
+        current, source = _as_guess(sol, m), (prob, sol)
         m = m.refined()
     diagnostics = {"intervals": float(meshes[-1].intervals), "refinements": float(len(sols) - 1)}
     if len(sols) > 1 and sols[-1].converged and sols[-2].converged:
