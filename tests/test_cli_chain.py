@@ -3,6 +3,7 @@
 of another vehicle, other degrees of freedom, a damaged or an unverified one is refused."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -241,3 +242,17 @@ def test_track_mpc_from_the_command_line(trim_file, tmp_path, capsys):
     assert d["rate_limit_rad_s"] > 0 and len(d["cases"]) == 6 and d["qp_failures"] == 0
     assert all(c["max_tail_rate_rad_s"] <= d["rate_limit_rad_s"] for c in d["cases"])
     assert (tmp_path / "track_mpc.json").exists() and (tmp_path / "track_mpc.png").exists()
+
+
+RESULTS = Path(__file__).resolve().parent.parent / "results"
+
+
+@pytest.mark.parametrize("case", ["paper", "level"])
+def test_the_shipped_trim_files_chain(case, tmp_path, capsys, cold_trims):
+    """``reproduce`` writes its trims as trim files: ``modes --trim results/trim_<case>.json`` starts from them."""
+    d = json.loads((RESULTS / f"trim_{case}.json").read_text())
+    assert d["vehicle"]["path"] == "ornithopter_ocp/data/cybird_p1.toml"  # the same on every machine
+    assert main(["modes", "--fast", "--json", "--out", str(tmp_path), "--trim", str(RESULTS / f"trim_{case}.json")]) == 0
+    out = _json(capsys)
+    assert not cold_trims and out["case"] == case
+    assert np.allclose(out["trim"]["x0"], d["x0"], rtol=1e-7, atol=1e-9)

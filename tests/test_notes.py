@@ -150,3 +150,16 @@ def test_the_heavier_vehicle_trims_stalled_and_the_cli_prints_notes(tmp_path, ca
     assert "  note: frequency 8 Hz in the vehicle file, trimmed 11.45 Hz" in capsys.readouterr().out
     assert main(["modes", "--fast", "--trim", str(tmp_path / "trim_level.json"), "--out", str(tmp_path)]) == 0
     assert "  note: frequency 8 Hz in the vehicle file" in capsys.readouterr().out
+
+
+def test_the_least_power_level_trim_is_found_and_is_a_minimum_over_speed(model):
+    """Two free quantities, one target: the cycle-mean power is minimised along the level-flight family (the least-
+    power speed); the level trims at the speeds beside it cost more."""
+    best = oo.trim(model, free=("tail_pitch", "frequency"), targets={"mean_climb_rate": 0.0}, objective="mean_power",
+                   altitude=10.5, guess_speed=9.0, search_others=False)
+    assert best.success and best.record.residuals["collocation"] < 1e-10
+    v = best.means["airspeed"]
+    level = TrimProblem(model, free=("tail_pitch", "frequency"), targets=("mean_airspeed", "mean_climb_rate"))
+    for dv in (-0.5, 0.5):
+        other = level.solve((v + dv, 0.0), altitude=10.5, guess=best, cold_starts=False)
+        assert other.means["power"] > best.means["power"]

@@ -36,6 +36,13 @@ from .newton import SparseNewton
 __all__ = ["PeriodicSystem", "PeriodicBVP", "BvpSolution", "NodeGuess"]
 
 
+#: IPOPT's acceptance of an optimum (problems with an objective): the equations hold to 1e-10 and the scaled KKT
+#: error is below 1e-5 for 3 iterations. On a fine collocation mesh the multipliers are ill-conditioned, so the dual
+#: infeasibility stalls at about 1e-5 while the steps are 1e-13 (measured: the vehicle's least-power level trim on
+#: the 48 x 6 mesh, 2.3149502 W reached at iteration 7, then 100 s of stalled iterations and a failed restoration)
+OPTIMUM_OPTIONS = {"acceptable_tol": 1e-5, "acceptable_constr_viol_tol": 1e-10, "acceptable_iter": 3}
+
+
 class PeriodicBVP:
     """Collocation of one period of a :class:`PeriodicSystem` with free parameters and targets.
 
@@ -210,6 +217,8 @@ class PeriodicBVP:
             opts = {} if self.system.expandable else {"hessian_approximation": "limited-memory"}
             if self.square:
                 opts.update({"hessian_approximation": "limited-memory", "max_iter": 150})
+            else:
+                opts.update(OPTIMUM_OPTIONS)
             opts.update(self._ipopt_options)
             self._nlp_solver = NlpSolver(f"bvp_{self.system.name}", self._nlp, self.groups, opts)
         return self._nlp_solver

@@ -16,6 +16,7 @@ from ..analysis.trim_polish import polish_trim
 from ..core.io import read_json
 from ..plotting import plot_trajectory, plot_trim_curve
 from .context import Stage, StageResult, StudyContext
+from .trim_file import stamp_trim_file
 from .stages_aero import phase_rule_choice
 
 __all__ = ["CALIBRATION", "TRIM", "TRIM_CURVE", "paper_trim", "level_trim", "calibrate_vehicle", "trim_line"]
@@ -192,6 +193,8 @@ def _trim(ctx: StudyContext) -> StageResult:
         if case == "paper":
             t = ctx.scenario.trim
             data["paper"] = {"tail_pitch_deg": math.degrees(t.tail_pitch), "mean_airspeed_mps": t.airspeed_mps}
+        if r.success:  # a trim file: readable by the commands' --trim FILE
+            data = stamp_trim_file(data, ctx.vehicle, case=case, dof=3)
         ctx.write_json(f"trim_{case}.json", data)
         out[case] = data
     # the later stages (and this one's flights) start from the trims as written, read back: the same orbit whether

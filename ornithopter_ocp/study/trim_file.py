@@ -20,7 +20,7 @@ from ..core.io import to_jsonable
 from .digits import round_for_file
 from .io import split_volatile
 
-__all__ = ["TRIM_FILE_KEYS", "stamp_trim_file", "trim_file_checksum", "read_trim_file"]
+__all__ = ["TRIM_FILE_KEYS", "vehicle_label", "stamp_trim_file", "trim_file_checksum", "read_trim_file"]
 
 #: the keys a trim file adds to the trim's JSON: the vehicle it belongs to and the checksum of the rest
 TRIM_FILE_KEYS = ("vehicle", "sha256")
@@ -41,6 +41,24 @@ def trim_file_checksum(data: dict) -> str:
     return hashlib.sha256(json.dumps(round_for_file(body, trim_file=True), sort_keys=True).encode()).hexdigest()
 
 
+def vehicle_label(source) -> str:
+    """The vehicle file as a trim file names it: a file shipped with the package as ``ornithopter_ocp/data/NAME``
+    (the same on every machine, so that a tracked trim file does not depend on where the package is installed),
+    any other file as given.
+
+    Parameters
+    ----------
+    source : str or Path
+        The file the vehicle was read from.
+    """
+    path = Path(str(source))
+    package = Path(__file__).resolve().parent.parent
+    try:
+        return (Path(package.name) / path.resolve().relative_to(package)).as_posix()
+    except (ValueError, OSError):
+        return str(source)
+
+
 def stamp_trim_file(data: dict, vehicle, *, case: str, dof: int) -> dict:
     """The trim's JSON with what a trim file needs to be read back: ``case``, ``dof``, ``vehicle`` (``path``, the file it
     was read from, and ``sha256`` of its values) and ``sha256`` (the checksum of everything else).
@@ -56,7 +74,7 @@ def stamp_trim_file(data: dict, vehicle, *, case: str, dof: int) -> dict:
     dof : int
         Degrees of freedom of the model trimmed (3 or 6).
     """
-    out = dict(data, case=case, dof=dof, vehicle={"path": str(vehicle.source), "sha256": vehicle.content_hash()})
+    out = dict(data, case=case, dof=dof, vehicle={"path": vehicle_label(vehicle.source), "sha256": vehicle.content_hash()})
     out.pop("sha256", None)
     out["sha256"] = trim_file_checksum(out)
     return to_jsonable(out)
