@@ -82,7 +82,7 @@ def test_no_background_build_outlives_its_process_and_no_temp_file_is_left(tmp_p
     import subprocess
     import time
 
-    from ornithopter_ocp.core.codegen import BackgroundBuilds, _clean_stale, _compile
+    from ornithopter_ocp.core.codegen import BackgroundBuilds, _compile, clean_stale
 
     builds = BackgroundBuilds()
     temp = tmp_path / ".lib.so.123.bg.tmp"
@@ -101,7 +101,7 @@ def test_no_background_build_outlives_its_process_and_no_temp_file_is_left(tmp_p
     old, new = tmp_path / ".x.so.9.tmp", tmp_path / ".y.so.9.tmp"
     old.write_text(""), new.write_text("")
     os.utime(old, (time.time() - 7200, time.time() - 7200))
-    _clean_stale(tmp_path)
+    clean_stale(tmp_path)
     assert not old.exists() and new.exists()
 
 
@@ -304,3 +304,27 @@ def test_casadis_report_of_a_caught_interrupt_is_dropped_and_the_rest_kept(capsy
     assert "KeyboardInterruptException" not in err
     assert "CasADi - another warning\n" in err and "plain text\n" in err
     assert not type(sys.stderr).__name__.startswith("_Interrupt")
+
+
+def test_a_cancelled_build_leaves_no_process_of_its_group_not_even_a_zombie():
+    import subprocess
+    from pathlib import Path
+
+    from ornithopter_ocp.core.codegen import stop_group
+
+    # a shell running a driver that runs a child, as 'sh -c "gcc ..."' runs cc1
+    proc = subprocess.Popen(["sh", "-c", "sh -c 'sleep 60; true'; true"], process_group=0)
+    import time
+    time.sleep(0.3)
+    stop_group(proc)
+    time.sleep(0.2)
+    left = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            if int(stat[stat.rindex(")") + 2:].split()[2]) == proc.pid:
+                left.append(stat[:60])
+    assert proc.poll() is not None and left == []

@@ -29,12 +29,9 @@ waits and loads it, and no process removes a library another is writing.
 
 from __future__ import annotations
 
-import atexit
 import hashlib
 import os
-import shlex
 import shutil
-import signal
 import subprocess
 import sys
 import tempfile
@@ -47,6 +44,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from .background import BACKGROUND, BackgroundBuilds, background_build, clean_stale, stop_group  # noqa: F401
 from .interrupts import interruptible
 from .io import atomic_write_text, file_lock
 
@@ -199,87 +197,6 @@ def _compile(compiler: str, flags, src: Path, lib: Path) -> tuple[bool, str]:
     return True, ""
 
 
-class BackgroundBuilds:
-    """The optimised builds this process started: each is cancelled (its process group killed, its temp files
-    removed) when the process exits, so that no build outlives the command that started it; one line then says
-    how to build them for good (``ornithopter-ocp compile``)."""
-
-    def __init__(self):
-        self.running: list[tuple[subprocess.Popen, tuple[Path, ...]]] = []
-        atexit.register(self.cancel)
-
-    def add(self, proc: subprocess.Popen, files: tuple[Path, ...]) -> None:
-        """Track a started build and the temp files it writes."""
-        self.running.append((proc, files))
-
-    def cancel(self) -> int:
-        """Kill the builds still running and remove their files; the number cancelled."""
-        n = 0
-        for proc, files in self.running:
-            if proc.poll() is None:
-                n += 1
-                try:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                    proc.wait(timeout=5)
-                except (OSError, subprocess.TimeoutExpired):
-                    pass
-                for f in files:
-                    f.unlink(missing_ok=True)
-        self.running.clear()
-        if n:
-            try:
-                print(f"ornithopter-ocp: {n} optimised (-O1) background build(s) cancelled at exit; the -O0 libraries "
-                      "stay in use (about 2x slower). `ornithopter-ocp compile` builds the optimised ones once "
-                      "(several minutes).", file=sys.stderr)
-            except (AttributeError, OSError, ValueError):  # no stderr left at exit
-                pass
-        return n
-
-
-#: this process's background builds (a process resource: cancelled at exit)
-BACKGROUND = BackgroundBuilds()
-
-
-def _clean_stale(folder: Path, age_s: float = 3600.0) -> None:
-    """Remove temp files and background sources older than ``age_s`` left by interrupted runs."""
-    now = time.time()
-    for pattern in (".*.tmp", ".*.tmp.sum", "*.bg.c"):
-        for f in folder.glob(pattern):
-            try:
-                if now - f.stat().st_mtime > age_s:
-                    f.unlink()
-            except OSError:
-                pass
-
-
-def _background(compiler: str, flags, src: Path, lib: Path, lock: Path | None = None) -> None:
-    """Start a compile of ``src`` into ``lib`` (with its sidecar) at the lowest CPU priority; it is cancelled
-    when this process exits if it has not finished (:class:`BackgroundBuilds`). Its two renames are done holding
-    ``lock`` (the library's build lock, when ``flock`` is installed): a reader never sees one without the other."""
-    tmp = lib.with_name(f".{lib.name}.{os.getpid()}.bg.tmp")  # one per process: concurrent runs do not collide
-    q = shlex.quote
-    side_tmp = Path(f"{tmp}.sha256")
-    # the sidecar written whole and renamed first, then the library (as in the foreground build)
-    renames = f"mv {q(str(side_tmp))} {q(str(lib.with_suffix('.sha256')))} && mv {q(str(tmp))} {q(str(lib))}"
-    if lock is not None and shutil.which("flock"):
-        renames = f"flock {q(str(lock))} sh -c {q(renames)}"
-    script = (f"{q(compiler)} {' '.join(q(f) for f in flags)} {q(str(src))} -o {q(str(tmp))} -lm && "
-              f"chmod 644 {q(str(tmp))} && "
-              f"echo \"$(sha256sum {q(str(tmp))} | cut -d' ' -f1)  {q(lib.name)}\" > {q(str(side_tmp))} && "
-              f"{renames} ; rm -f {q(str(tmp))} {q(str(side_tmp))} {q(str(src))}")
-    # at the lowest priority, so that it takes only CPU time the foreground work leaves; in a process group of
-    # its own (a Ctrl-C to the foreground job does not stop it) but in this session: a new session would be a
-    # new scheduler autogroup, where nice does not count against this one (measured: three such builds took
-    # 50-70 % of a core each during a first `reproduce`)
-    nice = ["nice", "-n", "19"] if shutil.which("nice") else []
-    try:
-        proc = subprocess.Popen([*nice, "sh", "-c", script], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                process_group=0)
-    except OSError:
-        return
-    BACKGROUND.add(proc, (tmp, side_tmp, src))
-
-
 def function_key(fn: ca.Function) -> str:
     """A content key of a Function: take it right after the Function is created (its serialisation also
     holds the derivatives CasADi has cached on it since, so later keys of the same Function differ)."""
@@ -322,7 +239,7 @@ def compile_function(fn: ca.Function, *, directory: str | Path | None = None, co
     """
     say = log or (lambda _msg: None)
     folder = _writable(Path(directory) if directory is not None else cache_dir(), say)
-    _clean_stale(folder)
+    clean_stale(folder)
     optimised = os.environ.get("ORNITHOPTER_OCP_COMPILE", "") == "optimised"  # `ornithopter-ocp compile`
     if background is None:
         background = os.environ.get("ORNITHOPTER_OCP_BACKGROUND_COMPILE", "1") != "0" and not optimised
@@ -382,7 +299,7 @@ def _build(fn, folder: Path, stem: str, compiler: str, base_flags, best_level: s
         if ok and level != best_level and background:
             keep = folder / f"{stem}.{os.getpid()}.bg.c"  # one per process: concurrent runs do not collide
             shutil.copy(src, keep)
-            _background(compiler, (*base_flags, best_level), keep, folder / f"{stem}{best_level}.so",
+            background_build(compiler, (*base_flags, best_level), keep, folder / f"{stem}{best_level}.so",
                         folder / f".{stem}.lock")
     dt = time.perf_counter() - t0
     if not ok:
