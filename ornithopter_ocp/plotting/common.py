@@ -9,7 +9,7 @@ import numpy as np
 
 from ..core.io import atomic_write_bytes
 
-__all__ = ["plt", "save_figure", "new_axes", "cycle_mean", "beat_period"]
+__all__ = ["plt", "save_figure", "new_axes", "cycle_mean", "beat_period", "with_cycle_mean"]
 
 
 def plt():
@@ -102,3 +102,36 @@ def cycle_mean(t, y, period: float | None):
     v = np.interp(grid, t, y)
     kernel = np.ones(n) / n
     return np.convolve(grid, kernel, mode="valid"), np.convolve(v, kernel, mode="valid")
+
+
+def with_cycle_mean(ax, t, y, period, color, label, *, ls="-"):
+    """The history thin and pale, its running mean over a wingbeat bold (the trend under the flapping).
+
+    Parameters
+    ----------
+    ax : Axes
+    t, y : array_like
+        Times [s] and the signal.
+    period : float or None
+        The wingbeat [s] (None: found from the signal, :func:`beat_period`).
+    color : colour
+        Of both lines.
+    label : str or None
+        What the flight is; the mean is labelled ``"<label>, wingbeat mean"`` (the history alone, labelled
+        ``label``, when it is shorter than two wingbeats).
+    ls : str
+        The line style of the mean (the pale history is drawn solid).
+
+    Returns
+    -------
+    Line2D
+        The bold mean (or the history when there is no mean).
+    """
+    tm, ym = cycle_mean(t, y, period)
+    if tm.size:
+        ax.plot(t, y, lw=0.5, color=color, alpha=0.45)
+        line, = ax.plot(tm, ym, lw=1.6, color=color, ls=ls,
+                        label=f"{label}, wingbeat mean" if label else "wingbeat mean")
+    else:
+        line, = ax.plot(t, y, lw=0.8, color=color, ls=ls, label=label)
+    return line

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import beat_period, cycle_mean, plt
+from .common import beat_period, plt, with_cycle_mean
 
 __all__ = ["plot_trajectory", "plot_levelup", "path_axes_label"]
 
@@ -65,7 +65,7 @@ def plot_trajectory(result, axes=None, *, label: str | None = None, glyph_every_
         period = 1.0 / f if f > 0 else None
     for ax, y, name in ((axes[1], alt, "altitude [m]"), (axes[2], result.outputs["airspeed"], "airspeed [m/s]"),
                         (axes[3], np.degrees(x[:, ith]), "pitch attitude [deg]")):
-        _with_cycle_mean(ax, t, y, period, line.get_color(), label)
+        with_cycle_mean(ax, t, y, period, line.get_color(), label)
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
     axes[3].set_xlabel("time [s]")
@@ -77,16 +77,6 @@ def plot_trajectory(result, axes=None, *, label: str | None = None, glyph_every_
     path_axes_label(axes[0], xall, hall)
     axes[0].text(0.01, 0.02, f"attitude glyphs every {glyph_every_s:g} s", transform=axes[0].transAxes, fontsize=7)
     return fig
-
-
-def _with_cycle_mean(ax, t, y, period, color, label) -> None:
-    """The history thin and pale, its running mean over a wingbeat bold (the trend under the flapping)."""
-    tm, ym = cycle_mean(t, y, period)
-    if tm.size:
-        ax.plot(t, y, lw=0.5, color=color, alpha=0.45)
-        ax.plot(tm, ym, lw=1.6, color=color, label=f"{label}, wingbeat mean" if label else "wingbeat mean")
-    else:
-        ax.plot(t, y, lw=0.8, color=color, label=label)
 
 
 def plot_levelup(replay, optimal, axes=None, *, target_altitude: float | None = None, period: float | None = None):
@@ -118,8 +108,8 @@ def plot_levelup(replay, optimal, axes=None, *, target_altitude: float | None = 
         beat = period
         if beat is None:
             beat = beat_period(res.t, res.theta)
-        _with_cycle_mean(axes[2], res.t, res.airspeed, beat, line.get_color(), res.name)
-        _with_cycle_mean(axes[3], res.t, np.degrees(res.theta), beat, line.get_color(), res.name)
+        with_cycle_mean(axes[2], res.t, res.airspeed, beat, line.get_color(), res.name)
+        with_cycle_mean(axes[3], res.t, np.degrees(res.theta), beat, line.get_color(), res.name)
         if res.interpolation == "zoh":
             axes[4].step(res.t, np.degrees(res.tail_pitch), where="post", label=res.name)
         else:  # a plan: its knots, linear between them
