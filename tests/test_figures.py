@@ -52,16 +52,31 @@ def _has_data(ax) -> bool:
     return bool(ax.lines or ax.collections or ax.patches or ax.images)
 
 
+def _drawn_labels(axes) -> set[str]:
+    """The labels of every artist drawn in these axes (containers: bar groups)."""
+    return {a.get_label() for other in axes
+            for a in (*other.lines, *other.collections, *other.patches, *other.containers)
+            if not str(a.get_label()).startswith("_") and (_drawn(a) if not hasattr(a, "patches") else True)}
+
+
+def _twins(fig, ax) -> list:
+    """The axes drawn over the same area as ``ax`` (itself and its twins)."""
+    box = ax.get_position().bounds
+    return [o for o in fig.axes if np.allclose(o.get_position().bounds, box)]
+
+
+def _titles(ax) -> list:
+    return [t for t in (ax.title, ax._left_title, ax._right_title) if t.get_visible() and t.get_text().strip()]
+
+
 def check_figure(fig) -> list[str]:
-    """What a reader would miss: axes without labels or units, legend entries for artists not drawn, text
-    outside the figure."""
+    """What a reader would miss: axes without labels or units, legend entries for artists not drawn in their axes,
+    text outside the figure, a figure title over a panel or its title."""
     problems = []
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     box = fig.bbox
-    drawn = {a.get_label() for other in fig.axes  # the labels of every artist drawn (containers: bar groups)
-             for a in (*other.lines, *other.collections, *other.patches, *other.containers)
-             if not str(a.get_label()).startswith("_") and (_drawn(a) if not hasattr(a, "patches") else True)}
+    drawn = _drawn_labels(fig.axes)
     for k, ax in enumerate(fig.axes):
         if not ax.get_visible() or not _has_data(ax) or ax.get_label() == "<colorbar>":
             continue
@@ -76,14 +91,26 @@ def check_figure(fig) -> list[str]:
             elif label and not categorical and not UNIT.search(label):
                 problems.append(f"{name}: {which} label {label!r} has no [unit]")
         legend = ax.get_legend()
-        if legend is not None:  # (its handles may come from a twin of the axes: every axes' artists count)
+        if legend is not None:  # (its handles may come from a twin of the axes, drawn over the same area)
+            here = _drawn_labels(_twins(fig, ax))
             for text in legend.get_texts():
-                if text.get_text() not in drawn:
-                    problems.append(f"{name}: legend entry {text.get_text()!r} is not drawn")
+                if text.get_text() not in here:
+                    problems.append(f"{name}: legend entry {text.get_text()!r} is not drawn in its axes")
     for legend in fig.legends:  # figure-level legends
         for text in legend.get_texts():
             if text.get_text() not in drawn:
                 problems.append(f"figure legend entry {text.get_text()!r} is not drawn")
+    sup = fig._suptitle
+    if sup is not None and sup.get_visible() and sup.get_text().strip():
+        ext = sup.get_window_extent(renderer)
+        for k, ax in enumerate(fig.axes):
+            if not ax.get_visible():
+                continue
+            for what, other in [("its title", t.get_window_extent(renderer)) for t in _titles(ax)] + [
+                    ("its area", ax.get_window_extent(renderer))]:
+                if ext.overlaps(other):
+                    problems.append(f"the figure title {sup.get_text()[:40]!r} overlaps axes {k} "
+                                    f"({ax.get_title()[:30]!r}): {what}")
     ticks, shown = set(), []
     for ax in fig.axes:  # tick labels outside the view limits exist but are not drawn
         for axis in (ax.xaxis, ax.yaxis):
@@ -194,3 +221,19 @@ def test_the_checker_finds_what_a_reader_would_miss():
     assert any("'speed' has no [unit]" in p for p in problems)
     assert any("'a proxy' is not drawn" in p for p in problems)
     assert any("outside the figure" in p for p in problems)
+
+
+def test_the_checker_finds_a_figure_title_over_a_panel_and_a_legend_for_another_panel():
+    fig, (a, b) = plt().subplots(1, 2, figsize=(6.0, 3.0))  # no layout: the figure title falls on the panels' titles
+    a.plot([0, 1], [0, 1], label="drawn in the left panel")
+    b.plot([0, 1], [1, 0])
+    b.legend([b.lines[0]], ["drawn in the left panel"])  # an entry whose artist is in another axes
+    for ax in (a, b):
+        ax.set_title("a panel\nwith a two-line title")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+    fig.suptitle("a figure title", y=0.97)
+    problems = check_figure(fig)
+    plt().close(fig)
+    assert any("the figure title 'a figure title' overlaps axes 0" in p for p in problems)
+    assert any("axes 1" in p and "is not drawn in its axes" in p for p in problems)

@@ -39,7 +39,7 @@ def plot_lateral_modes(result, axes=None):
     modes = [m for m in result.modes if m.plane == "lateral"]
     n = max(1, len(modes))
     if axes is None:
-        fig, axes = plt().subplots(1, n, figsize=(3.6 * n, 3.6), sharey=True, squeeze=False)
+        fig, axes = plt().subplots(1, n, figsize=(3.6 * n, 3.6), sharey=True, squeeze=False, layout="constrained")
         axes = axes[0]
     fig = axes[0].figure
     x = np.arange(len(_LATERAL))
@@ -50,7 +50,7 @@ def plot_lateral_modes(result, axes=None):
         phase = [math.degrees(cmath.phase(v / ref)) if abs(v) > 1e-12 else 0.0 for v in c]
         ax.bar(x, mag, 0.6, color="tab:blue")
         for xi, (h, ph) in enumerate(zip(mag, phase)):
-            ax.text(xi, h + 0.03, f"{ph:+.0f} deg", ha="center", fontsize=7)
+            ax.text(xi, h + 0.03, f"{round(ph) + 0:+d} deg", ha="center", fontsize=7)  # (a zero has no sign)
         per = f"period {m.period_s:.3f} s" if math.isfinite(m.period_s) else "real"
         t2 = (f"half in {m.time_to_half_s:.3g} s" if m.time_to_half_s else
               f"doubles in {m.time_to_double_s:.3g} s" if m.time_to_double_s else "")
