@@ -169,6 +169,46 @@ def _flown(d: dict, name: str) -> ManeuverResult:
                           x_e=np.asarray(d["x_E_m"]))
 
 
+def _beat_amplitude(line, period: float, lo: float, hi: float, beats: int = 4) -> float:
+    """The mean amplitude of a line's oscillation at the wingbeat frequency in [lo, hi], over windows of ``beats``
+    wingbeats (the slower motion in a window, a quadratic, taken out first)."""
+    t, y = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+    amps = []
+    for a in np.arange(lo, hi - beats * period, beats * period):
+        keep = (t >= a) & (t <= a + beats * period)
+        tw, yw = t[keep], y[keep]
+        yw = yw - np.polyval(np.polyfit(tw, yw, 2), tw)
+        amps.append(abs(np.trapezoid(yw * np.exp(-2j * np.pi * tw / period), tw)) * 2 / (beats * period))
+    return float(np.mean(amps))
+
+
+def _assert_wingbeat_means(ax, flights: int, period: float):
+    """``flights`` bold wingbeat means in the panel, each over a pale history of its colour whose within-beat swing
+    it has taken out (at the wingbeat frequency, a tenth of the history's amplitude at most)."""
+    means = [ln for ln in ax.lines if "wingbeat mean" in ln.get_label()]
+    assert len(means) == flights, f"{ax.get_ylabel()!r}: {[ln.get_label() for ln in ax.lines]}"
+    for mean in means:
+        raw = [ln for ln in ax.lines if ln is not mean and ln.get_color() == mean.get_color()
+               and ln.get_linewidth() < mean.get_linewidth() and ln.get_alpha() is not None and ln.get_alpha() < 1]
+        assert raw, f"{ax.get_ylabel()!r}: {mean.get_label()!r} has no pale history under it"
+        t = mean.get_xdata()
+        swing, left = _beat_amplitude(raw[0], period, t[0], t[-1]), _beat_amplitude(mean, period, t[0], t[-1])
+        assert swing > 0 and left < 0.1 * swing, f"{ax.get_ylabel()!r}: {mean.get_label()!r} swings {left:.3g}"
+
+
+def test_the_gust_figures_show_the_wingbeat_mean_of_altitude_and_pitch():
+    d = _json("stabilize.json")
+    fig = P.plot_stabilize_gust(d)
+    for ax in fig.axes[:2]:  # altitude, pitch: open and closed loop
+        _assert_wingbeat_means(ax, 2, d["gain"]["period_s"])
+    plt().close(fig)
+    d = _json("stabilize_6dof.json")
+    fig = P.plot_six_dof_gusts(d)
+    for ax in np.asarray(fig.axes).reshape(3, 2)[0]:  # the altitude of either gust
+        _assert_wingbeat_means(ax, 2, d["law"]["t_s"][-1] - d["law"]["t_s"][0])  # (the law's nodes: one wingbeat)
+    plt().close(fig)
+
+
 def test_the_levelup_figure_reads_and_shows_the_wingbeat_mean():
     d = _json("levelup.json")
     fig = P.plot_levelup(_flown(d["replay"], "replay"), _flown(d["optimal"], "optimal"),

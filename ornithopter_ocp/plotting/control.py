@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .common import new_axes, plt
+from .common import new_axes, plt, with_cycle_mean
 
 __all__ = ["plot_stabilize_gain", "plot_stabilize_multipliers", "plot_stabilize_gust"]
 
@@ -79,7 +79,8 @@ def plot_stabilize_multipliers(result, ax=None):
 
 def plot_stabilize_gust(result, ax=None):
     """A 1-cosine vertical gust from the trim: altitude, pitch and tail pitch against time, open and
-    closed loop (the tail-pitch limits dashed).
+    closed loop (the tail-pitch limits dashed); altitude and pitch as their flown history (thin) under its
+    wingbeat mean (bold), so that the trend shows through the within-beat swing.
 
     Parameters
     ----------
@@ -93,13 +94,14 @@ def plot_stabilize_gust(result, ax=None):
         fig, ax = plt().subplots(3, 1, figsize=(7.2, 7.6), sharex=True, constrained_layout=True)
     ax = np.ravel(ax)
     fig = ax[0].figure
-    for key, style in (("open_loop", dict(color="tab:red", label="open loop (trim tail pitch)")),
-                       ("closed_loop", dict(color="tab:blue", label="periodic LQR"))):
+    period = float(d["gain"]["period_s"])
+    for key, color, label in (("open_loop", "tab:red", "open loop (trim tail pitch)"),
+                              ("closed_loop", "tab:blue", "periodic LQR")):
         f = fl[key]
         t = np.asarray(f["t_s"], float)
-        ax[0].plot(t, f["altitude_m"], lw=1.0, **style)
-        ax[1].plot(t, np.degrees(f["theta_rad"]), lw=1.0, **style)
-        ax[2].plot(t, np.degrees(f["tail_pitch_rad"]), lw=0.8, **style)
+        with_cycle_mean(ax[0], t, f["altitude_m"], period, color, label)
+        with_cycle_mean(ax[1], t, np.degrees(f["theta_rad"]), period, color, label)
+        ax[2].plot(t, np.degrees(f["tail_pitch_rad"]), lw=0.8, color=color, label=label)
     lo, hi = d["gain"]["saturation_rad"]
     for v in (lo, hi):
         ax[2].axhline(math.degrees(v), color="0.4", ls="--", lw=0.8)
@@ -111,6 +113,8 @@ def plot_stabilize_gust(result, ax=None):
     ax[1].set_ylabel("pitch theta [deg]")
     ax[2].set_ylabel("tail pitch [deg]")
     ax[2].set_xlabel("time [s]")
-    ax[0].set_title(f"1-cosine vertical gust {g['amplitude_mps']:g} m/s, {dt:g} s (shaded); limits dashed")
+    ax[0].set_title(f"1-cosine vertical gust {g['amplitude_mps']:g} m/s, {dt:g} s (shaded); limits dashed\n"
+                    "altitude and pitch: thin as flown, bold its wingbeat mean", fontsize=10)
     ax[0].legend(fontsize=8)
+    ax[2].legend(fontsize=8)
     return fig

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from .common import plt
+from .common import plt, with_cycle_mean
 
 __all__ = ["plot_lateral_modes", "plot_lateral_flight", "plot_turn_branch", "plot_six_dof_gusts"]
 
@@ -144,7 +144,8 @@ def plot_turn_branch(branch, axes=None):
 
 def plot_six_dof_gusts(data, axes=None):
     """The 6-DOF law's gust responses: altitude, bank and sideslip deviation from the trim orbit, open loop against
-    closed loop, for the vertical and the side gust (one column each; shared rows and scales).
+    closed loop, for the vertical and the side gust (one column each; shared rows and scales); the altitude as flown
+    (thin) under its wingbeat mean (bold).
 
     Parameters
     ----------
@@ -162,18 +163,27 @@ def plot_six_dof_gusts(data, axes=None):
     rows = (("z_E", "altitude deviation [m]", lambda x: -x), ("phi", "bank deviation [deg]", np.degrees),
             ("v", "side velocity [m/s]", lambda x: x))
     names = list(data["state_names"])
+    law_t = np.asarray(data.get("law", {}).get("t_s", ()), float)
+    period = float(law_t[-1] - law_t[0]) if law_t.size > 1 else None  # the periodic law's nodes span a wingbeat
     for col, gust in enumerate(("vertical", "side")):
-        for mode, style in (("open", "--"), ("closed", "-")):
+        # the colours of the 3-DOF gust figure (stabilize_gust.png): open loop red, closed loop blue
+        for mode, style, color in (("open", "--", "tab:red"), ("closed", "-", "tab:blue")):
             f = data["flights"][f"{gust}_{mode}"]
             t, x = np.asarray(f["t_s"]), np.asarray(f["x"])
             for r, (name, lab, conv) in enumerate(rows):
                 i = names.index(name)
-                axes[r][col].plot(t, conv(x[:, i] - x[0, i]), style, lw=0.9, label=f"{mode} loop")
+                y = conv(x[:, i] - x[0, i])
+                if name == "z_E":  # the altitude swings within the wingbeat: its mean shows the trend
+                    with_cycle_mean(axes[r][col], t, y, period, color, f"{mode} loop", ls=style)
+                else:
+                    axes[r][col].plot(t, y, style, color=color, lw=0.9, label=f"{mode} loop")
                 axes[r][col].grid(alpha=0.3)
-        axes[0][col].set_title(f"{gust} gust, 1-cosine", fontsize=9)
+        axes[0][col].set_title(f"{gust} gust, 1-cosine" + (" (altitude: thin as flown, bold its wingbeat mean)"
+                                                            if col == 0 else ""), fontsize=9)
         axes[2][col].set_xlabel("time [s]")
     for r, (_, lab, _) in enumerate(rows):
         axes[r][0].set_ylabel(lab)
     axes[0][0].legend(fontsize=8)
+    axes[2][1].legend(fontsize=8)
     fig.tight_layout()
     return fig
