@@ -209,6 +209,18 @@ def test_the_gust_figures_show_the_wingbeat_mean_of_altitude_and_pitch():
     plt().close(fig)
 
 
+def test_the_heading_figure_shows_the_wingbeat_mean_of_the_bank_and_the_units_of_its_errors():
+    d = _json("heading_change.json")
+    fig = P.plot_heading_change(d)
+    period = d["duration_s"] / d["beats"]
+    _assert_wingbeat_means(fig.axes[1], 2, period)  # bank and sideslip
+    _assert_wingbeat_means(fig.axes[2], 1, period)  # altitude
+    boxes = [t.get_text() for ax in fig.axes for t in ax.texts if "final error" in t.get_text()]
+    assert len(boxes) == 1 and UNIT.search(boxes[0].splitlines()[0]), boxes  # the numbers' unit, "[-]" for a norm
+    assert "Bryson-weighted" in boxes[0]
+    _assert_readable(fig)
+
+
 def test_the_levelup_figure_reads_and_shows_the_wingbeat_mean():
     d = _json("levelup.json")
     fig = P.plot_levelup(_flown(d["replay"], "replay"), _flown(d["optimal"], "optimal"),

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from .common import plt
+from .common import plt, with_cycle_mean
 
 __all__ = ["plot_heading_change"]
 
@@ -20,7 +20,9 @@ def _data(plan) -> dict:
 
 def plot_heading_change(plan, axes=None):
     """The re-flown heading change: ground track (equal axes), bank and heading, altitude, and the commands [deg]
-    against time; with a tracking, the final errors of the open and closed loops per case.
+    against time (bank, sideslip and altitude as flown, thin, under their wingbeat means, bold); with a tracking,
+    the final errors of the open and closed loops per case (Bryson-weighted norms of the deviation from the plan,
+    dimensionless).
 
     Parameters
     ----------
@@ -51,9 +53,11 @@ def plot_heading_change(plan, axes=None):
                  fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
+    period = float(d["duration_s"]) / int(d["beats"]) if d.get("beats") else None  # the frequency is fixed
     ax = axes[1]
-    ax.plot(t, np.degrees(f["bank_rad"]), color="tab:blue", label="bank phi")
-    ax.plot(t, np.degrees(f["sideslip_rad"]), color="tab:orange", label="sideslip beta")
+    with_cycle_mean(ax, t, np.degrees(f["bank_rad"]), period, "tab:blue", "bank phi")
+    with_cycle_mean(ax, t, np.degrees(f["sideslip_rad"]), period, "tab:orange", "sideslip beta")
+    ax.set_title("thin as flown, bold the wingbeat mean", fontsize=9)
     ax.set_ylabel("bank, sideslip [deg]")
     ax.set_xlabel("time [s]")
     ax2 = ax.twinx()
@@ -62,27 +66,35 @@ def plot_heading_change(plan, axes=None):
     ax2.set_ylabel("heading change [deg]")
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper left")  # where the bank and the heading are still small
+    for a in (ax, ax2):  # head room for the legend above the lines
+        lo, hi = a.get_ylim()
+        a.set_ylim(lo, hi + 0.3 * (hi - lo))
+    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper left")
     ax.grid(alpha=0.3)
     ax = axes[2]
     alt = np.asarray(f["altitude_m"], float)
-    ax.plot(t, alt - alt[0], color="tab:blue")
+    with_cycle_mean(ax, t, alt - alt[0], period, "tab:blue", "altitude")
+    ax.legend(fontsize=7, loc="lower right")
     ax.set_ylabel("altitude change [m]")
     ax.set_xlabel("time [s]")
     ax.grid(alpha=0.3)
     ax = axes[3]
-    for name, c in f["commands_rad"].items():
-        ax.plot(t, np.degrees(c), label=_LABEL.get(name, name))
+    commands = f["commands_rad"]  # in one order, whether from the plan or its JSON (sorted keys)
+    for name in [n for n in _LABEL if n in commands] + sorted(n for n in commands if n not in _LABEL):
+        ax.plot(t, np.degrees(commands[name]), label=_LABEL.get(name, name))
     ax.set_ylabel("servo command [deg]")
     ax.set_xlabel("time [s]")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     tr = d.get("tracking")
     if tr:
-        rows = [f"{c['name']}: {c['open_loop']['final_error']:.2g} -> {c['closed_loop']['final_error']:.2g}"
-                for c in tr["cases"]]
-        axes[2].text(0.5, 0.97, "tracked, final error open -> closed:\n" + "\n".join(rows), fontsize=6.5,
-                     transform=axes[2].transAxes, va="top", ha="center", family="monospace",
+        width = max(len(c["name"]) for c in tr["cases"]) + 1
+        rows = [f"{c['name'] + ':':<{width}} {c['open_loop']['final_error']:>7.3g} -> "
+                f"{c['closed_loop']['final_error']:.3g}" for c in tr["cases"]]
+        # in the ground track's empty lower right (the track turns from the origin to the upper right)
+        axes[0].text(0.98, 0.03, "tracked: final error [-], open -> closed loop\n(Bryson-weighted norm of the "
+                     "deviation from the plan)\n" + "\n".join(rows), fontsize=6.5, transform=axes[0].transAxes,
+                     va="bottom", ha="right", multialignment="left", family="monospace",
                      bbox={"fc": "white", "ec": "0.7", "alpha": 0.85})
     fig.tight_layout()
     return fig
