@@ -150,6 +150,22 @@ def test_a_figure_drawn_from_its_json_reads(plot, name):
     _assert_readable(fig)
 
 
+def test_the_design_map_cites_the_grid_crossing_once_at_a_point_it_draws():
+    d = _json("design_map.json")
+    b = d["boundary_refined"][0]
+    fig = P.plot_design_map(d)
+    fig.canvas.draw()
+    number = f"{b['interpolated']:.4g}"
+    citing = [(ax, t.get_text()) for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()
+              if number in t.get_text()]
+    citing += [(ax, t.get_text()) for ax in fig.axes for t in ax.texts if number in t.get_text()]
+    assert len(citing) == 1, citing  # once, not in every panel
+    ax, label = citing[0]
+    drawn = [ln for ln in ax.lines if ln.get_label() == label]  # the legend entry names an artist of its axes...
+    assert drawn and np.allclose(drawn[0].get_xdata(), b["interpolated"])  # ... drawn where the number says
+    _assert_readable(fig)
+
+
 @pytest.mark.parametrize("plot, name", [
     ("plot_multipliers", "modes.json"), ("plot_mode_shapes", "modes.json"), ("plot_mode_growth", "modes.json"),
     ("plot_exponent_continuation", "modes.json"), ("plot_lateral_modes", "lateral_modes.json"),

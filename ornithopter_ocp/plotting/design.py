@@ -1,8 +1,8 @@
 """Figure of a design map: the stability boundary (largest |multiplier| = 1), the flapping frequency, the power
 and the trim tail pitch over the varied keys (line plots for one key; maps with the boundary contour for two; the
 middle slice of the third key for three). Failed designs are marked with a cross; the bisected boundary is drawn
-with the bracket the bisection ended on, and the legend says where the straight line between the grid's designs
-crosses |mu| = 1 instead."""
+with the bracket the bisection ended on, and (one key) the |multiplier| panel marks where the straight line between
+the grid's designs crosses |mu| = 1 instead."""
 
 from __future__ import annotations
 
@@ -87,14 +87,16 @@ def _mark_bisected(axs, axes, bisected):
         return
     for ax in axs:
         if len(axes) == 1:
+            first = ax is axs[0]  # the |multiplier| panel: the numbers; the others: the line alone
             for k, b in enumerate(pts):
-                label = f"|mu| = 1 bisected at {b['value']:.4g}"
-                if b.get("interpolated") is not None:
-                    label += f"\n(the line between grid designs: {b['interpolated']:.4g})"
-                ax.axvline(b["value"], color="r", ls=":", lw=1.5, label=label if k == 0 else None)
-                if ax is axs[0] and b.get("max_abs_multiplier"):
+                label = f"|mu| = 1 bisected at {b['value']:.4g}" if first else "|mu| = 1 (bisected)"
+                ax.axvline(b["value"], color="r", ls=":", lw=1.5, label=label if k == 0 or first else None)
+                if first and b.get("max_abs_multiplier"):
                     ax.plot(b["bracket"], b["max_abs_multiplier"], "r^", ms=6,
                             label="the bisection's bracket" if k == 0 else None)
+                if first and b.get("interpolated") is not None:  # where the line drawn between designs crosses 1
+                    ax.plot([b["interpolated"]], [1.0], "o", ms=7, mfc="none", mec="k", mew=1.2,
+                            label=f"|mu| = 1 on the line between designs at {b['interpolated']:.4g}")
         else:
             xy = [(b["value"] if b["key"] == axes[1]["key"] else b["at"][axes[1]["key"]],
                    b["value"] if b["key"] == axes[0]["key"] else b["at"][axes[0]["key"]]) for b in pts]
