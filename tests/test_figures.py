@@ -256,6 +256,48 @@ def test_a_flight_figure_reads(model, paper_trim):
     _assert_readable(fig)
 
 
+def _under_legend(ax) -> list[str]:
+    """The lines of ``ax`` that pass under its legend (each line's path sampled densely on the canvas)."""
+    legend = ax.get_legend()
+    if legend is None:
+        return []
+    box = legend.get_window_extent(ax.figure.canvas.get_renderer())
+    hidden = []
+    for line in ax.lines:
+        xy = line.get_transform().transform(np.asarray(line.get_xydata(), float))
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        if len(xy) > 1:  # 50 points on every segment (an axhline has two vertices only)
+            s = np.linspace(0.0, 1.0, 50)[:, None, None]
+            xy = (xy[:-1] * (1 - s) + xy[1:] * s).reshape(-1, 2)
+        inside = (xy[:, 0] > box.x0) & (xy[:, 0] < box.x1) & (xy[:, 1] > box.y0) & (xy[:, 1] < box.y1)
+        if inside.any():
+            hidden.append(line.get_label())
+    return hidden
+
+
+def _tracking_result() -> dict:
+    """A tracking's JSON (with its flights), its cases drifting from the plan and asking the tail up to the rate
+    limit's tenth."""
+    t = np.linspace(0.0, 2.5, 161)
+    rng = np.random.default_rng(0)
+    flights = []
+    for k, case in enumerate(("nominal", "mass +10 %", "mass -10 %", "gust 1 m/s at 1 s")):
+        ref = 10.5 + 0.2 * t / 2.5
+        command = 0.17 + 0.04 * np.abs(np.sin(2 * np.pi * t / 0.125 + k)) * rng.uniform(0.2, 1.0, t.size)
+        flights.append({"case": case, "t_s": t, "altitude_m": ref + 0.3 * (k - 1.5) * (t / 2.5) ** 2,
+                        "altitude_reference_m": ref, "tail_command_rad": command, "tail_deflection_rad": 0.17 + 0 * t})
+    return {"controller": "mpc", "rate_limit_rad_s": 10.471976, "servo_time_constant_s": 0.04, "flights": flights}
+
+
+def test_the_tracking_figure_keeps_its_legends_off_the_lines():
+    fig = P.plot_tracking(_tracking_result())
+    fig.canvas.draw()
+    assert [ln.get_label() for ln in fig.axes[1].lines if ln.get_label() == "servo rate limit"]
+    for ax in fig.axes[:2]:
+        assert not _under_legend(ax), f"{ax.get_ylabel()!r}: the legend hides {_under_legend(ax)}"
+    _assert_readable(fig)
+
+
 def test_the_sweep_maps_read_with_round_colour_bar_ticks(vehicle):
     grid = SweepGrid(amplitudes=(math.radians(30.0), math.radians(45.0)),
                      twists=tuple(np.radians(np.linspace(0, 40, 5))), phases=tuple(np.radians(np.linspace(180, 360, 5))))

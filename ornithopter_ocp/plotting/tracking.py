@@ -16,7 +16,7 @@ def _data(result) -> dict:
 
 def plot_tracking(result, ax=None):
     """Altitude minus the planned altitude [m] and commanded tail rate [rad/s] over time, one line per case,
-    with the servo's rate limit.
+    with the servo's rate limit (the legends outside the panels, off the lines).
 
     Parameters
     ----------
@@ -29,7 +29,7 @@ def plot_tracking(result, ax=None):
     """
     d = _data(result)
     if ax is None:
-        fig, ax = plt().subplots(2, 1, figsize=(7.6, 6.4), sharex=True)
+        fig, ax = plt().subplots(2, 1, figsize=(9.0, 6.4), sharex=True, layout="constrained")
     else:
         fig = ax[0].figure
     tau = None
@@ -44,17 +44,19 @@ def plot_tracking(result, ax=None):
     ax[0].axhline(0.0, color="0.6", lw=0.7)
     ax[0].set_ylabel("altitude - plan [m]")
     name = {"lqr": "time-varying LQR", "mpc": "predictive control"}.get(d.get("controller"), d.get("controller"))
-    st = d.get("solve_time_s", {})
-    ax[0].set_title(f"{name}: the plan tracked under model error and a gust (update median "
-                    f"{1e3 * st.get('median', float('nan')):.2g} ms)", fontsize=10)
-    ax[0].legend(fontsize=8, ncol=2)
+    median = d.get("solve_time_s", {}).get("median")  # (a wall time: not in the result file)
+    ax[0].set_title(f"{name}: the plan tracked under model error and a gust"
+                    + (f" (update median {1e3 * median:.2g} ms)" if median is not None else ""), fontsize=10)
+    outside = dict(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    ax[0].legend(title="case", title_fontsize=8, **outside)
     ax[0].grid(alpha=0.3)
     ax[1].axhline(d["rate_limit_rad_s"], color="k", ls="--", lw=1.0, label="servo rate limit")
     ax[1].set_ylabel("tail rate asked |u - s| / tau [rad/s]")
     ax[1].set_title("the rate each case asks of the tail servo (colours as above)", fontsize=9)
     ax[1].set_xlabel("time [s]")
     ax[1].set_yscale("symlog", linthresh=0.1)
-    ax[1].legend(fontsize=8)
+    ax[1].legend(**outside)
     ax[1].grid(alpha=0.3)
-    fig.tight_layout()
+    if ax[0].figure.get_layout_engine() is None:
+        fig.tight_layout()
     return fig
