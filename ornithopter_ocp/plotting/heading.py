@@ -57,7 +57,7 @@ def plot_heading_change(plan, axes=None):
     ax = axes[1]
     with_cycle_mean(ax, t, np.degrees(f["bank_rad"]), period, "tab:blue", "bank phi")
     with_cycle_mean(ax, t, np.degrees(f["sideslip_rad"]), period, "tab:orange", "sideslip beta")
-    ax.set_title("thin as flown, bold the wingbeat mean", fontsize=9)
+    ax.set_title("thin as flown, bold its wingbeat mean", fontsize=9)
     ax.set_ylabel("bank, sideslip [deg]")
     ax.set_xlabel("time [s]")
     ax2 = ax.twinx()

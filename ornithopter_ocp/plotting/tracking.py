@@ -47,7 +47,7 @@ def plot_tracking(result, ax=None):
     median = d.get("solve_time_s", {}).get("median")  # (a wall time: not in the result file)
     ax[0].set_title(f"{name}: the plan tracked under model error and a gust"
                     + (f" (update median {1e3 * median:.2g} ms)" if median is not None else ""), fontsize=10)
-    outside = dict(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    outside = {"fontsize": 8, "loc": "upper left", "bbox_to_anchor": (1.01, 1.0), "borderaxespad": 0.0}
     ax[0].legend(title="case", title_fontsize=8, **outside)
     ax[0].grid(alpha=0.3)
     ax[1].axhline(d["rate_limit_rad_s"], color="k", ls="--", lw=1.0, label="servo rate limit")
