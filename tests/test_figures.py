@@ -52,16 +52,31 @@ def _has_data(ax) -> bool:
     return bool(ax.lines or ax.collections or ax.patches or ax.images)
 
 
+def _drawn_labels(axes) -> set[str]:
+    """The labels of every artist drawn in these axes (containers: bar groups)."""
+    return {a.get_label() for other in axes
+            for a in (*other.lines, *other.collections, *other.patches, *other.containers)
+            if not str(a.get_label()).startswith("_") and (_drawn(a) if not hasattr(a, "patches") else True)}
+
+
+def _twins(fig, ax) -> list:
+    """The axes drawn over the same area as ``ax`` (itself and its twins)."""
+    box = ax.get_position().bounds
+    return [o for o in fig.axes if np.allclose(o.get_position().bounds, box)]
+
+
+def _titles(ax) -> list:
+    return [t for t in (ax.title, ax._left_title, ax._right_title) if t.get_visible() and t.get_text().strip()]
+
+
 def check_figure(fig) -> list[str]:
-    """What a reader would miss: axes without labels or units, legend entries for artists not drawn, text
-    outside the figure."""
+    """What a reader would miss: axes without labels or units, legend entries for artists not drawn in their axes,
+    text outside the figure, a figure title over a panel or its title."""
     problems = []
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
     box = fig.bbox
-    drawn = {a.get_label() for other in fig.axes  # the labels of every artist drawn (containers: bar groups)
-             for a in (*other.lines, *other.collections, *other.patches, *other.containers)
-             if not str(a.get_label()).startswith("_") and (_drawn(a) if not hasattr(a, "patches") else True)}
+    drawn = _drawn_labels(fig.axes)
     for k, ax in enumerate(fig.axes):
         if not ax.get_visible() or not _has_data(ax) or ax.get_label() == "<colorbar>":
             continue
@@ -76,14 +91,26 @@ def check_figure(fig) -> list[str]:
             elif label and not categorical and not UNIT.search(label):
                 problems.append(f"{name}: {which} label {label!r} has no [unit]")
         legend = ax.get_legend()
-        if legend is not None:  # (its handles may come from a twin of the axes: every axes' artists count)
+        if legend is not None:  # (its handles may come from a twin of the axes, drawn over the same area)
+            here = _drawn_labels(_twins(fig, ax))
             for text in legend.get_texts():
-                if text.get_text() not in drawn:
-                    problems.append(f"{name}: legend entry {text.get_text()!r} is not drawn")
+                if text.get_text() not in here:
+                    problems.append(f"{name}: legend entry {text.get_text()!r} is not drawn in its axes")
     for legend in fig.legends:  # figure-level legends
         for text in legend.get_texts():
             if text.get_text() not in drawn:
                 problems.append(f"figure legend entry {text.get_text()!r} is not drawn")
+    sup = fig._suptitle
+    if sup is not None and sup.get_visible() and sup.get_text().strip():
+        ext = sup.get_window_extent(renderer)
+        for k, ax in enumerate(fig.axes):
+            if not ax.get_visible():
+                continue
+            for what, other in [("its title", t.get_window_extent(renderer)) for t in _titles(ax)] + [
+                    ("its area", ax.get_window_extent(renderer))]:
+                if ext.overlaps(other):
+                    problems.append(f"the figure title {sup.get_text()[:40]!r} overlaps axes {k} "
+                                    f"({ax.get_title()[:30]!r}): {what}")
     ticks, shown = set(), []
     for ax in fig.axes:  # tick labels outside the view limits exist but are not drawn
         for axis in (ax.xaxis, ax.yaxis):
@@ -123,6 +150,22 @@ def test_a_figure_drawn_from_its_json_reads(plot, name):
     _assert_readable(fig)
 
 
+def test_the_design_map_cites_the_grid_crossing_once_at_a_point_it_draws():
+    d = _json("design_map.json")
+    b = d["boundary_refined"][0]
+    fig = P.plot_design_map(d)
+    fig.canvas.draw()
+    number = f"{b['interpolated']:.4g}"
+    citing = [(ax, t.get_text()) for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()
+              if number in t.get_text()]
+    citing += [(ax, t.get_text()) for ax in fig.axes for t in ax.texts if number in t.get_text()]
+    assert len(citing) == 1, citing  # once, not in every panel
+    ax, label = citing[0]
+    drawn = [ln for ln in ax.lines if ln.get_label() == label]  # the legend entry names an artist of its axes...
+    assert drawn and np.allclose(drawn[0].get_xdata(), b["interpolated"])  # ... drawn where the number says
+    _assert_readable(fig)
+
+
 @pytest.mark.parametrize("plot, name", [
     ("plot_multipliers", "modes.json"), ("plot_mode_shapes", "modes.json"), ("plot_mode_growth", "modes.json"),
     ("plot_exponent_continuation", "modes.json"), ("plot_lateral_modes", "lateral_modes.json"),
@@ -142,6 +185,58 @@ def _flown(d: dict, name: str) -> ManeuverResult:
                           x_e=np.asarray(d["x_E_m"]))
 
 
+def _beat_amplitude(line, period: float, lo: float, hi: float, beats: int = 4) -> float:
+    """The mean amplitude of a line's oscillation at the wingbeat frequency in [lo, hi], over windows of ``beats``
+    wingbeats (the slower motion in a window, a quadratic, taken out first)."""
+    t, y = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+    amps = []
+    for a in np.arange(lo, hi - beats * period, beats * period):
+        keep = (t >= a) & (t <= a + beats * period)
+        tw, yw = t[keep], y[keep]
+        yw = yw - np.polyval(np.polyfit(tw, yw, 2), tw)
+        amps.append(abs(np.trapezoid(yw * np.exp(-2j * np.pi * tw / period), tw)) * 2 / (beats * period))
+    return float(np.mean(amps))
+
+
+def _assert_wingbeat_means(ax, flights: int, period: float):
+    """``flights`` bold wingbeat means in the panel, each over a pale history of its colour whose within-beat swing
+    it has taken out (at the wingbeat frequency, a tenth of the history's amplitude at most)."""
+    means = [ln for ln in ax.lines if "wingbeat mean" in ln.get_label()]
+    assert len(means) == flights, f"{ax.get_ylabel()!r}: {[ln.get_label() for ln in ax.lines]}"
+    for mean in means:
+        raw = [ln for ln in ax.lines if ln is not mean and ln.get_color() == mean.get_color()
+               and ln.get_linewidth() < mean.get_linewidth() and ln.get_alpha() is not None and ln.get_alpha() < 1]
+        assert raw, f"{ax.get_ylabel()!r}: {mean.get_label()!r} has no pale history under it"
+        t = mean.get_xdata()
+        swing, left = _beat_amplitude(raw[0], period, t[0], t[-1]), _beat_amplitude(mean, period, t[0], t[-1])
+        assert swing > 0 and left < 0.1 * swing, f"{ax.get_ylabel()!r}: {mean.get_label()!r} swings {left:.3g}"
+
+
+def test_the_gust_figures_show_the_wingbeat_mean_of_altitude_and_pitch():
+    d = _json("stabilize.json")
+    fig = P.plot_stabilize_gust(d)
+    for ax in fig.axes[:2]:  # altitude, pitch: open and closed loop
+        _assert_wingbeat_means(ax, 2, d["gain"]["period_s"])
+    plt().close(fig)
+    d = _json("stabilize_6dof.json")
+    fig = P.plot_six_dof_gusts(d)
+    for ax in np.asarray(fig.axes).reshape(3, 2)[0]:  # the altitude of either gust
+        _assert_wingbeat_means(ax, 2, d["law"]["t_s"][-1] - d["law"]["t_s"][0])  # (the law's nodes: one wingbeat)
+    plt().close(fig)
+
+
+def test_the_heading_figure_shows_the_wingbeat_mean_of_the_bank_and_the_units_of_its_errors():
+    d = _json("heading_change.json")
+    fig = P.plot_heading_change(d)
+    period = d["duration_s"] / d["beats"]
+    _assert_wingbeat_means(fig.axes[1], 2, period)  # bank and sideslip
+    _assert_wingbeat_means(fig.axes[2], 1, period)  # altitude
+    boxes = [t.get_text() for ax in fig.axes for t in ax.texts if "final error" in t.get_text()]
+    assert len(boxes) == 1 and UNIT.search(boxes[0].splitlines()[0]), boxes  # the numbers' unit, "[-]" for a norm
+    assert "Bryson-weighted" in boxes[0]
+    _assert_readable(fig)
+
+
 def test_the_levelup_figure_reads_and_shows_the_wingbeat_mean():
     d = _json("levelup.json")
     fig = P.plot_levelup(_flown(d["replay"], "replay"), _flown(d["optimal"], "optimal"),
@@ -158,6 +253,48 @@ def test_a_flight_figure_reads(model, paper_trim):
     sim = simulate(model, paper_trim.x0, 3.0, paper_trim.tail_pitch, paper_trim.p, steps_per_period=32)
     fig = P.plot_trajectory(sim, label="paper trim")
     assert any("wingbeat mean" in ln.get_label() for ln in fig.axes[2].lines)
+    _assert_readable(fig)
+
+
+def _under_legend(ax) -> list[str]:
+    """The lines of ``ax`` that pass under its legend (each line's path sampled densely on the canvas)."""
+    legend = ax.get_legend()
+    if legend is None:
+        return []
+    box = legend.get_window_extent(ax.figure.canvas.get_renderer())
+    hidden = []
+    for line in ax.lines:
+        xy = line.get_transform().transform(np.asarray(line.get_xydata(), float))
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        if len(xy) > 1:  # 50 points on every segment (an axhline has two vertices only)
+            s = np.linspace(0.0, 1.0, 50)[:, None, None]
+            xy = (xy[:-1] * (1 - s) + xy[1:] * s).reshape(-1, 2)
+        inside = (xy[:, 0] > box.x0) & (xy[:, 0] < box.x1) & (xy[:, 1] > box.y0) & (xy[:, 1] < box.y1)
+        if inside.any():
+            hidden.append(line.get_label())
+    return hidden
+
+
+def _tracking_result() -> dict:
+    """A tracking's JSON (with its flights), its cases drifting from the plan and asking the tail up to the rate
+    limit's tenth."""
+    t = np.linspace(0.0, 2.5, 161)
+    rng = np.random.default_rng(0)
+    flights = []
+    for k, case in enumerate(("nominal", "mass +10 %", "mass -10 %", "gust 1 m/s at 1 s")):
+        ref = 10.5 + 0.2 * t / 2.5
+        command = 0.17 + 0.04 * np.abs(np.sin(2 * np.pi * t / 0.125 + k)) * rng.uniform(0.2, 1.0, t.size)
+        flights.append({"case": case, "t_s": t, "altitude_m": ref + 0.3 * (k - 1.5) * (t / 2.5) ** 2,
+                        "altitude_reference_m": ref, "tail_command_rad": command, "tail_deflection_rad": 0.17 + 0 * t})
+    return {"controller": "mpc", "rate_limit_rad_s": 10.471976, "servo_time_constant_s": 0.04, "flights": flights}
+
+
+def test_the_tracking_figure_keeps_its_legends_off_the_lines():
+    fig = P.plot_tracking(_tracking_result())
+    fig.canvas.draw()
+    assert [ln.get_label() for ln in fig.axes[1].lines if ln.get_label() == "servo rate limit"]
+    for ax in fig.axes[:2]:
+        assert not _under_legend(ax), f"{ax.get_ylabel()!r}: the legend hides {_under_legend(ax)}"
     _assert_readable(fig)
 
 
@@ -194,3 +331,19 @@ def test_the_checker_finds_what_a_reader_would_miss():
     assert any("'speed' has no [unit]" in p for p in problems)
     assert any("'a proxy' is not drawn" in p for p in problems)
     assert any("outside the figure" in p for p in problems)
+
+
+def test_the_checker_finds_a_figure_title_over_a_panel_and_a_legend_for_another_panel():
+    fig, (a, b) = plt().subplots(1, 2, figsize=(6.0, 3.0))  # no layout: the figure title falls on the panels' titles
+    a.plot([0, 1], [0, 1], label="drawn in the left panel")
+    b.plot([0, 1], [1, 0])
+    b.legend([b.lines[0]], ["drawn in the left panel"])  # an entry whose artist is in another axes
+    for ax in (a, b):
+        ax.set_title("a panel\nwith a two-line title")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+    fig.suptitle("a figure title", y=0.97)
+    problems = check_figure(fig)
+    plt().close(fig)
+    assert any("the figure title 'a figure title' overlaps axes 0" in p for p in problems)
+    assert any("axes 1" in p and "is not drawn in its axes" in p for p in problems)
