@@ -3,6 +3,7 @@
 of another vehicle, other degrees of freedom, a damaged or an unverified one is refused."""
 
 import json
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ from ornithopter_ocp.analysis.trim import TrimProblem
 from ornithopter_ocp.cli import trims as cli_trims
 from ornithopter_ocp.cli.main import main
 from ornithopter_ocp.study import stages_control, stages_heading, stages_track
+from ornithopter_ocp.study.context import StudyContext
 from ornithopter_ocp.study.trim_file import trim_file_checksum
 from ornithopter_ocp.vehicle.file import default_config_path
 
@@ -25,6 +27,14 @@ def trim_file(tmp_path_factory):
     out = tmp_path_factory.mktemp("trim")
     assert main(["trim", "--json", "--out", str(out)]) == 0
     return out / "trim_paper.json"
+
+
+@pytest.fixture(scope="module")
+def level_trim_file(tmp_path_factory):
+    """The level trim at 10 m/s (its notes: partly stalled, the vehicle file's frequency freed)."""
+    out = tmp_path_factory.mktemp("level")
+    assert main(["trim", "--case", "level", "--speed", "10", "--out", str(out)]) == 0
+    return out / "trim_level.json"
 
 
 @pytest.fixture
@@ -159,6 +169,26 @@ def test_stabilize_starts_from_the_trim_file_with_its_gust_and_weights(trim_file
     assert seen["weights"].max_tail_pitch == pytest.approx(np.radians(15.0))
     d = json.loads(trim_file.read_text())
     assert np.allclose(seen["trim"].p, d["p"]) and seen["trim"].tail_pitch == pytest.approx(d["tail_pitch_rad"])
+
+
+def test_stabilize_names_the_trim_it_starts_from_and_records_its_case(level_trim_file, tmp_path, monkeypatch,
+                                                                        capsys):
+    monkeypatch.setattr(stages_control, "_plan", lambda ctx, trim: (None, None, "not planned in this test"))
+    assert main(["stabilize", "--out", str(tmp_path), "--trim", str(level_trim_file)]) == 2  # no plan, no tracking
+    out = capsys.readouterr().out
+    assert f"periodic LQR on the level trim at 10 m/s of {level_trim_file} (verified)" in out
+    assert "paper trim" not in out
+    d = json.loads((tmp_path / "stabilize.json").read_text())
+    assert d["trim_case"] == "level" and d["trim_file"] == str(level_trim_file)
+    assert {"gust", "targets", "weights", "max_abs_closed_loop_multiplier"} <= set(d)  # the keys it had are kept
+
+
+def test_the_default_stabilize_speaks_of_the_paper_trim(tmp_path):
+    ctx = StudyContext(load_scenario(), tmp_path)
+    trim = SimpleNamespace(means={"airspeed": 8.0000003})
+    assert ctx.start_trim_words(trim) == ("paper", "the paper trim at 8 m/s")
+    ctx.start_trim, ctx.start_trim_case, ctx.start_trim_file = trim, "level", "trim_level.json"
+    assert ctx.start_trim_words(trim) == ("level", "the level trim at 8 m/s of trim_level.json")
 
 
 def test_turn_starts_from_a_six_dof_trim_file(tmp_path, monkeypatch, cold_trims):

@@ -66,7 +66,7 @@ def given_trim(args, ctx, *, dof: int | None = None):
     if d.get("case") == "turn" and args.command != "modes":
         raise ValueError(f"--trim {args.trim} is a turning trim; {args.command} starts from straight flight (a trim "
                          "of --case paper or level)")
-    ctx.start_trim = trim
+    ctx.start_trim, ctx.start_trim_case, ctx.start_trim_file = trim, d.get("case"), str(args.trim)
     return trim, d
 
 

@@ -80,6 +80,10 @@ class StudyContext:
         #: a verified trim given by the caller (``--trim FILE``): the stages that start from the paper trim start
         #: from it instead of trimming (None: they trim)
         self.start_trim = None
+        #: the case of ``start_trim`` (``"paper"``, ``"level"``, ``"turn"``, as its file names it) and the file it was
+        #: read from (None: not given, or not from a file)
+        self.start_trim_case: str | None = None
+        self.start_trim_file: str | None = None
 
     @property
     def model(self):
@@ -96,6 +100,26 @@ class StudyContext:
         if self._model6 is None:
             self._model6 = build_model(self.vehicle, dof=6)
         return self._model6
+
+    def start_trim_words(self, trim) -> tuple[str | None, str]:
+        """The case of the trim a stage starts from and its words for a summary: the trim given to the context
+        (``"the level trim at 10 m/s of FILE"``), else the paper trim that the stages solve or reload
+        (``"the paper trim at 8 m/s"``).
+
+        Parameters
+        ----------
+        trim : TrimResult
+            The trim the stage starts from (``start_trim``, or the paper trim when none is given).
+        """
+        given = self.start_trim is not None
+        case = self.start_trim_case if given else "paper"
+        words = f"the {case} trim" if case else "the trim"
+        speed = trim.means.get("airspeed") if getattr(trim, "means", None) else None
+        if speed is not None:
+            words += f" at {speed:.3g} m/s"
+        if given and self.start_trim_file:
+            words += f" of {self.start_trim_file}"
+        return case, words
 
     def say(self, msg: str) -> None:
         """A progress line."""

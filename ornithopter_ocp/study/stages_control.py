@@ -72,10 +72,10 @@ def _plan(ctx: StudyContext, trim):
     return op.schedule(), op.target_altitude, "planned here"
 
 
-def _summary(res, source: str) -> str:
+def _summary(res, source: str, trim_words: str = "the paper trim") -> str:
     d = res.to_json(histories=False)
     chk = {c["name"]: c["value"] for c in d["record"]["checks"]}
-    lines = [f"stabilize: periodic LQR on the paper trim ({'verified' if res.success else 'CHECKS FAILED: '}"
+    lines = [f"stabilize: periodic LQR on {trim_words} ({'verified' if res.success else 'CHECKS FAILED: '}"
              f"{'' if res.success else res.record.describe()}); largest |multiplier| per wingbeat open loop "
              f"{d['max_abs_open_loop_multiplier']:.4f}, closed loop {d['max_abs_closed_loop_multiplier']:.4f} "
              f"(simulated decay {res.floquet.simulated_decay_per_beat:.4f})",
@@ -113,8 +113,9 @@ def _servo_rates(ctx: StudyContext, res) -> dict:
 
 
 def stabilize_stage(ctx: StudyContext, *, weights=None) -> StageResult:
-    """Run :func:`~ornithopter_ocp.control.stabilize.stabilization.stabilize` on the paper trim; write ``stabilize.json`` and
-    the figures ``stabilize_gain.png``, ``stabilize_multipliers.png``, ``stabilize_gust.png``.
+    """Run :func:`~ornithopter_ocp.control.stabilize.stabilization.stabilize` on the paper trim (or ``ctx.start_trim``);
+    write ``stabilize.json`` (with ``trim_case`` and ``trim_file``, the trim it started from) and the figures
+    ``stabilize_gain.png``, ``stabilize_multipliers.png``, ``stabilize_gust.png``.
 
     Parameters
     ----------
@@ -125,6 +126,7 @@ def stabilize_stage(ctx: StudyContext, *, weights=None) -> StageResult:
     """
     s = ctx.scenario.stabilize
     paper = _paper_trim(ctx)
+    case, words = ctx.start_trim_words(paper)
     schedule, target, source = _plan(ctx, paper)
     plant, trim = with_servo_trim(ctx, ctx.model, paper)  # the laws command the tail servo
     gust = Gust(s.gust_amplitude_mps, s.gust_duration_s, s.gust_start_s)
@@ -140,13 +142,15 @@ def stabilize_stage(ctx: StudyContext, *, weights=None) -> StageResult:
         bar.close()
     data = res.to_json()
     data["tracking_source"] = source
+    data["trim_case"] = case
+    data["trim_file"] = ctx.start_trim_file if ctx.start_trim is not None else None
     data.update(_servo_rates(ctx, res))
     ctx.write_json("stabilize.json", data)
     ctx.save_figure(plot_stabilize_gain(data), "stabilize_gain.png")
     ctx.save_figure(plot_stabilize_multipliers(data), "stabilize_multipliers.png")
     ctx.save_figure(plot_stabilize_gust(data), "stabilize_gust.png")
     ok = res.success and schedule is not None
-    summary = f"stabilize -> {ctx.out}\n" + _summary(res, source) + (
+    summary = f"stabilize -> {ctx.out}\n" + _summary(res, source, words) + (
         f"\n  largest tail rate the law commands in the gust {data['max_commanded_tail_rate_rad_s']:.2f} rad/s, the "
         f"tail servo's limit {data['servo_rate_limit_rad_s']:.2f} rad/s"
         f"{'' if data['within_servo_rate_limit'] else ' (BEYOND it)'}")

@@ -204,16 +204,20 @@ def servo_trim(ctx: StudyContext):
 
 
 def stabilize_6dof_stage(ctx: StudyContext) -> StageResult:
-    """The 6-DOF stabilisation with servos on the paper trim (``stabilize_6dof.json``, ``stabilize_6dof.png``)."""
+    """The 6-DOF stabilisation with servos on the paper trim, or ``ctx.start_trim`` (``stabilize_6dof.json``, with
+    ``trim_case`` and ``trim_file``, the trim it started from; ``stabilize_6dof.png``)."""
     s = ctx.scenario.stabilize
     plant, trim = servo_trim(ctx)
+    case, words = ctx.start_trim_words(trim)
     windy = with_servos(build_model(ctx.vehicle, dof=6, wind=True))
     res = stabilize_six_dof(plant, windy, trim, gust_amplitude=s.gust_amplitude_mps, gust_duration=s.gust_duration_s,
                             gust_start=s.gust_start_s)
     data = res.to_json()
+    data["trim_case"] = case
+    data["trim_file"] = ctx.start_trim_file if ctx.start_trim is not None else None
     ctx.write_json("stabilize_6dof.json", data)
     ctx.save_figure(plot_six_dof_gusts(data), "stabilize_6dof.png")
-    lines = [f"stabilize (6 DOF, servos) -> {ctx.out}: {res.record.describe()}",
+    lines = [f"stabilize (6 DOF, servos, on {words}) -> {ctx.out}: {res.record.describe()}",
              f"  largest |mu| per wingbeat: open loop {data['max_abs_open_loop_multiplier']:.4f}, closed loop "
              f"{data['max_abs_closed_loop_multiplier']:.4f} (target < {data['closed_loop_target']:g}); perturbed "
              f"flight decays {res.decay_per_period:.4f} per beat",
