@@ -5,6 +5,7 @@ of another vehicle, other degrees of freedom, a damaged or an unverified one is 
 import json
 from types import SimpleNamespace
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
@@ -12,6 +13,7 @@ from ornithopter_ocp.analysis.scenario import load_scenario
 from ornithopter_ocp.analysis.trim import TrimProblem
 from ornithopter_ocp.cli import trims as cli_trims
 from ornithopter_ocp.cli.main import main
+from ornithopter_ocp.control.planner.planner import PlanError
 from ornithopter_ocp.study import stages_control, stages_heading, stages_track
 from ornithopter_ocp.study.context import StudyContext
 from ornithopter_ocp.study.trim_file import trim_file_checksum
@@ -169,6 +171,31 @@ def test_stabilize_starts_from_the_trim_file_with_its_gust_and_weights(trim_file
     assert seen["weights"].max_tail_pitch == pytest.approx(np.radians(15.0))
     d = json.loads(trim_file.read_text())
     assert np.allclose(seen["trim"].p, d["p"]) and seen["trim"].tail_pitch == pytest.approx(d["tail_pitch_rad"])
+
+
+def _stand_in_replay(model, trim, **kw):
+    """A replay that flies nothing: the level-up's start altitude, held."""
+    alt = float(model.altitude_of(trim.x0))
+    return SimpleNamespace(altitude=[alt, alt], cost=0.0, to_json=lambda: {"stand_in": True})
+
+
+@pytest.mark.parametrize("plan_fails", [False, True])
+def test_levelup_prints_the_trims_notes_whether_or_not_the_plan_fails(plan_fails, level_trim_file, tmp_path,
+                                                                     monkeypatch, capsys):
+    def plan(model, trim, **kw):
+        if plan_fails:
+            raise PlanError("altitude change", "Infeasible_Problem_Detected", 3, {"terminal": 1.0})
+        return SimpleNamespace(verification={"final_altitude_m": kw["target_altitude"]}, cost=1.0, info={},
+                               record=SimpleNamespace(iterations=3, solve_time_s=0.1), to_json=lambda: {})
+
+    monkeypatch.setattr(cli_trims, "replay", _stand_in_replay)
+    monkeypatch.setattr(cli_trims, "plan_altitude_change", plan)
+    monkeypatch.setattr(cli_trims, "plot_levelup", lambda *a, **kw: plt.figure())
+    assert main(["levelup", "--out", str(tmp_path), "--trim", str(level_trim_file)]) == (2 if plan_fails else 0)
+    cap = capsys.readouterr()
+    notes = [line for line in cap.out.splitlines() if line.startswith("  note: ")]
+    assert any("frequency 8 Hz in the vehicle file" in n for n in notes) and any("stalled" in n for n in notes)
+    assert ("NOT verified" in cap.out) == plan_fails and ("Infeasible_Problem_Detected" in cap.err) == plan_fails
 
 
 def test_stabilize_names_the_trim_it_starts_from_and_records_its_case(level_trim_file, tmp_path, monkeypatch,

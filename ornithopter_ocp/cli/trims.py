@@ -225,7 +225,8 @@ def _cmd_levelup(args) -> int:
     ctx.write_json("levelup.json", data)
     ctx.save_figure(plot_levelup(rp, op, target_altitude=target, period=trim.period_s), "levelup.png")
     if failure:
-        emit(args, f"level-up: replay ends at {rp.altitude[-1]:.2f} m; optimal NOT verified", data)
+        emit(args, "\n".join([f"level-up ({case} trim) -> {args.out}: replay ends at {rp.altitude[-1]:.2f} m; optimal "
+                              "NOT verified"] + note_lines(trim.notes)), data)
         print(f"ornithopter-ocp levelup: error: {failure}", file=sys.stderr)
         return 2
     v = op.verification
