@@ -12,7 +12,8 @@ import pytest
 from ornithopter_ocp.analysis.scenario import load_scenario
 from ornithopter_ocp.analysis.trim import TrimProblem
 from ornithopter_ocp.cli import trims as cli_trims
-from ornithopter_ocp.cli.main import main
+from ornithopter_ocp.cli.common import check_args
+from ornithopter_ocp.cli.main import build_parser, main
 from ornithopter_ocp.control.planner.planner import PlanError
 from ornithopter_ocp.study import stages_control, stages_heading, stages_track
 from ornithopter_ocp.study.context import StudyContext
@@ -132,6 +133,37 @@ def test_damaged_unverified_and_other_dof_files_are_refused(trim_file, tmp_path,
     assert "--trim" in _refusal(["levelup", "--out", str(tmp_path / "o"), "--trim", str(trim_file), "--speed",
                                  "8"], capsys)
     assert "--case paper" in _refusal(["levelup", "--out", str(tmp_path / "o"), "--speed", "8"], capsys)
+
+
+def test_a_case_that_disagrees_with_the_trim_file_is_refused_naming_both(level_trim_file, tmp_path, capsys,
+                                                                          monkeypatch):
+    for command in (["levelup"], ["modes", "--fast"]):
+        line = _refusal([*command, "--out", str(tmp_path / "o"), "--trim", str(level_trim_file), "--case", "paper"],
+                        capsys)
+        assert f"--trim {level_trim_file} with --case paper" in line and "a trim of --case level" in line
+    assert not (tmp_path / "o").exists()
+    seen = {}
+
+    def replay(model, trim, **kw):
+        seen["trim"] = trim
+        raise Stop
+
+    monkeypatch.setattr(cli_trims, "replay", replay)
+    with pytest.raises(Stop):  # the file's own case is accepted
+        main(["levelup", "--out", str(tmp_path), "--trim", str(level_trim_file), "--case", "level"])
+    assert seen["trim"].means["airspeed"] == pytest.approx(10.0, abs=1e-6)
+    with pytest.raises(Stop):  # no --case, no --trim: the paper case
+        main(["levelup", "--out", str(tmp_path)])
+    assert seen["trim"].means["airspeed"] == pytest.approx(8.0, abs=1e-3) and seen["trim"].free == ("tail_pitch",)
+    turning = tmp_path / "turning.json"  # the file's case agrees: no turn rate asked for (the file fixes it)
+    turning.write_text(json.dumps({"case": "turn"}))
+    args = build_parser().parse_args(["modes", "--dof", "6", "--case", "turn", "--trim", str(turning), "--out",
+                                      str(tmp_path / "o")])
+    check_args(args)
+    assert args.case == "turn"
+    args = build_parser().parse_args(["modes", "--out", str(tmp_path / "o")])
+    check_args(args)
+    assert args.case == "paper"
 
 
 def test_levelup_starts_from_the_trim_file(trim_file, tmp_path, monkeypatch, cold_trims):

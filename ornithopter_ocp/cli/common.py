@@ -94,6 +94,7 @@ def check_args(args) -> None:
             flags = ("--from-deg", "--to-deg") if lo_name == "from_deg" else ("--from", "--to")
             raise ValueError(f"{flags[0]} {lo:g} {flags[1]} {hi:g}; expected finite values with {flags[0]} < {flags[1]}")
     _check_trim_file_args(args)
+    _check_case_of_trim(args)
     if getattr(args, "case", None) == "paper" and getattr(args, "speed", None) is not None \
             and getattr(args, "command", "") in ("trim", "modes", "levelup"):
         raise ValueError(f"--speed {args.speed:g} with --case paper; the paper case's airspeed is its outcome: "
@@ -111,7 +112,7 @@ def _check_turn_args(args) -> None:
     """``--case turn`` needs six degrees of freedom and, for a trim, the turn rate; the turn rate needs the case."""
     command, case = getattr(args, "command", ""), getattr(args, "case", None)
     rate = getattr(args, "turn_rate_deg_s", None)
-    if case == "turn" and command in ("trim", "modes"):
+    if case == "turn" and command in ("trim", "modes") and getattr(args, "trim", None) is None:  # else the file's
         if getattr(args, "dof", 3) != 6:
             raise ValueError(f"--case turn needs the six-degree-of-freedom model; expected --dof 6 (got --dof "
                              f"{getattr(args, 'dof', 3)})")
@@ -131,6 +132,34 @@ def _check_trim_file_args(args) -> None:
     if given:
         raise ValueError(f"--trim {args.trim} with {', '.join(_flag(f) for f in given)}; the trim file fixes the trim "
                          "(its case, speed and altitude): give one or the other")
+
+
+#: commands whose ``--case`` defaults to None: the paper case without ``--trim``, the trim file's case with it
+CASE_OF_TRIM_COMMANDS = ("modes", "levelup")
+
+
+def _trim_file_case(path) -> str | None:
+    """The ``case`` a trim file names (None: unreadable or none; reading it as a trim refuses it later, saying why)."""
+    try:
+        d = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return d.get("case") if isinstance(d, dict) and isinstance(d.get("case"), str) else None
+
+
+def _check_case_of_trim(args) -> None:
+    """``--case`` of a command that also takes ``--trim FILE``: without the file, the paper case when not given; with
+    it, the file's case, and a ``--case`` that disagrees with the file is refused naming both."""
+    if getattr(args, "command", "") not in CASE_OF_TRIM_COMMANDS:
+        return
+    if getattr(args, "trim", None) is None:
+        if args.case is None:
+            args.case = "paper"
+        return
+    theirs = None if args.case is None else _trim_file_case(args.trim)
+    if theirs is not None and theirs != args.case:
+        raise ValueError(f"--trim {args.trim} with --case {args.case}; the trim file is a trim of --case {theirs} and "
+                         "fixes the trim (its case, speed and altitude): give one or the other")
 
 
 def scenario_of(args):

@@ -17,6 +17,8 @@ from .track import add_track_command
 __all__ = ["add_subcommands"]
 
 _PLAN = PlannerSettings()
+#: the default of --case with --trim FILE
+_CASE_OF_TRIM = "with --trim, the file's case, and another --case is refused"
 
 
 def _out_folder(text: str) -> Path:
@@ -143,11 +145,12 @@ def _trims(sub, fmt):
         _mesh(tp)
         if name in ("trim", "modes"):
             _dof(tp)
-            tp.add_argument("--case", choices=["paper", "level", "turn"], default="paper",
+            tp.add_argument("--case", choices=["paper", "level", "turn"], default="paper" if name == "trim" else None,
                             help="paper: free tail pitch, level flight from the paper's start; level: free tail pitch "
                                  "and frequency at --speed; turn (--dof 6): a steady level turn at "
                                  "--turn-rate-deg-s and --speed, coordinated (tail pitch, rudder, differential "
-                                 "amplitude and frequency free)")
+                                 "amplitude and frequency free)" + ("" if name == "trim" else
+                                 f" (default: paper; {_CASE_OF_TRIM})"))
             tp.add_argument("--turn-rate-deg-s", type=float, default=None,
                             help="mean heading rate of --case turn [deg/s], right turn + (required with it; default: none)")
             tp.add_argument("--speed", type=float, default=None, help="level-cruise mean airspeed [m/s] "
@@ -173,9 +176,9 @@ def _levelup(sub, fmt):
                         "optimal tail-pitch plan between trims at two altitudes, verified by a CVODES re-flight.")
     _common(lu, scenario=True, json_flag=True)
     _trim_file(lu)
-    lu.add_argument("--case", choices=["paper", "level"], default="paper",
+    lu.add_argument("--case", choices=["paper", "level"], default=None,
                     help="the trim flown from: paper, free tail pitch from the paper's start; level, free tail pitch "
-                         "and frequency at --speed")
+                         f"and frequency at --speed (default: paper; {_CASE_OF_TRIM})")
     lu.add_argument("--speed", type=float, default=None, help="mean airspeed of --case level [m/s] (default: the "
                     "scenario's level airspeed)")
     lu.add_argument("--start-altitude", type=float, default=None, help="altitude of the trim flown from [m] "
