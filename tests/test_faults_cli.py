@@ -63,6 +63,8 @@ def test_every_refused_command_leaves_no_folder(tmp_path, capsys, argv, needle):
     (["branches", "--parameter", "tail_pitch", "--from", "0.1", "--to", "0.2"], "expected --from-deg / --to-deg [deg]"),
     (["branches", "--parameter", "tail_pitch", "--from-deg", "1", "--to", "0.2"], "--to for --parameter tail_pitch"),
     (["branches", "--parameter", "mass_centre_x", "--from-deg", "1", "--to-deg", "2"], "expected --from / --to [m]"),
+    (["branches", "--parameter", "mass_centre_x", "--to", "-0.005"],  # was the degrees' range, read as metres
+     "--parameter mass_centre_x (in m) without --from; expected --from and --to [m]"),
 ])
 def test_refusals_speak_the_flag_and_unit_the_user_typed(tmp_path, capsys, argv, says):
     """Each was refused in the library's terms (or, for --degree 12, not at all: CasADi failed an assertion)."""

@@ -278,6 +278,10 @@ def _branch_range(args, param: str, unit: str) -> tuple:
     if unit == "rad":
         return (None if args.from_deg is None else math.radians(args.from_deg),
                 None if args.to_deg is None else math.radians(args.to_deg))
+    missing = [f for f, v in (("--from", args.from_value), ("--to", args.to_value)) if v is None]
+    if missing:  # the scenario's range is in degrees: not a range of this parameter
+        raise ValueError(f"--parameter {param} (in {unit}) without {' and '.join(missing)}; expected --from and --to "
+                         f"[{unit}] (the scenario's range, [branches] from_deg and to_deg, is an angle's)")
     return args.from_value, args.to_value
 
 
