@@ -1,11 +1,14 @@
 """Every ``--help`` option says its default and unit, and every closed set of values is listed."""
 
 import argparse
+import math
+import re
 import subprocess
 import sys
 
 import pytest
 
+from ornithopter_ocp.analysis.scenario import load_scenario
 from ornithopter_ocp.analysis.trim import FREE_CHOICES
 from ornithopter_ocp.cli.common import LIMITS
 from ornithopter_ocp.cli.main import build_parser
@@ -38,6 +41,35 @@ def test_every_option_states_its_default():
     missing = [f"{name} {a.option_strings[0]}: {text!r}" for name, a, text in _options()
                if not a.required and "default" not in text]
     assert not missing, "options whose help gives no default:\n" + "\n".join(missing)
+
+
+def test_every_default_of_the_scenario_shows_the_shipped_value():
+    # "default: scenario" alone leaves the user to open the scenario file: the shipped one's value follows it
+    bare = [f"{name} {a.option_strings[0]}: {text!r}" for name, a, text in _options()
+            if re.search(r"default: scenario(?!, [^\s)])", text)]
+    assert not bare, "scenario defaults without their value:\n" + "\n".join(bare)
+    scen = load_scenario()
+    texts = {(name, a.option_strings[0]): text for name, a, text in _options()}
+    expected = {("trim", "--speed"): f"default: scenario, {scen.trim.level_airspeed_mps:g} m/s",
+                ("modes", "--speed"): f"default: scenario, {scen.trim.level_airspeed_mps:g} m/s",
+                ("levelup", "--duration"): f"default: scenario, {scen.levelup.duration_s:g} s",
+                ("track", "--duration"): f"default: scenario, {scen.levelup.duration_s:g} s",
+                ("levelup", "--replay-steps-deg"): "default: scenario, " + ", ".join(
+                    f"{math.degrees(v):g}" for v in scen.levelup.replay_steps) + " deg",
+                ("modes", "--continuation-steps"): f"default: scenario, {scen.modes.continuation_steps}",
+                ("stabilize", "--gust-amplitude"): f"default: scenario, {scen.stabilize.gust_amplitude_mps:g} m/s",
+                ("sweep", "--twist-range-deg"): "default: scenario, 0 to 40 deg, 41 values",
+                ("design-map", "--speed"): f"default: the scenario's level airspeed, {scen.trim.level_airspeed_mps:g} m/s"}
+    wrong = [f"{k}: {texts[k]!r} lacks {v!r}" for k, v in expected.items() if v not in texts[k]]
+    assert not wrong, "\n".join(wrong)
+
+
+def test_the_predictive_controllers_settings_state_their_accepted_range():
+    texts = {a.option_strings[0]: text for name, a, text in _options() if name == "track"}
+    for flag in ("--updates-per-beat", "--horizon-beats", "--substeps", "--sqp-iterations", "--max-commanded-rate"):
+        assert "accepted: " in texts[flag], (flag, texts[flag])
+    assert "accepted: 2, 4, 8, 16, 32 or 64" in texts["--updates-per-beat"]
+    assert "accepted: an integer >= 1" in texts["--sqp-iterations"]
 
 
 def test_every_number_option_states_its_unit():

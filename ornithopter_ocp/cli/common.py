@@ -3,19 +3,22 @@ context of the flags, and the summary-or-JSON output."""
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
+import tomllib
 from dataclasses import replace
 from pathlib import Path
 
-from ..analysis.scenario import load_scenario
+from ..analysis.scenario import default_scenario_path, load_scenario
 from ..core.io import to_jsonable
 from ..study.context import StudyContext
 from ..study.reproduce import check_output_folder
 from ..vehicle.file import load_vehicle
 
-__all__ = ["LIMITS", "MAX_SWEEP_POINTS", "check_number", "check_args", "scenario_of", "context_of", "emit", "override"]
+__all__ = ["LIMITS", "MAX_SWEEP_POINTS", "check_number", "check_args", "scenario_of", "context_of", "emit", "override",
+           "shipped_value", "scenario_default"]
 
 #: plausibility limits of command-line numbers: flag -> (low, high, unit); ``--samples`` from 16 per cycle (measured
 #: on the reference wing: 2 samples miss the mean lift by 7 %, 8 by 2.6 %, 16 by 0.03 %)
@@ -44,6 +47,44 @@ LIMITS = {
 RANGE_LIMITS = {"speeds": "speed", "twist_range_deg": "twist_deg", "phase_range_deg": "phase_deg"}
 #: the largest sweep grid (points)
 MAX_SWEEP_POINTS = 1_000_000
+
+
+#: how a help text names the default of ``--speed`` in level flight (followed by its value)
+LEVEL_AIRSPEED = "the scenario's level airspeed"
+
+
+@functools.lru_cache(maxsize=1)
+def _shipped_scenario() -> dict:
+    """The shipped scenario file's tables, as written (file units)."""
+    return tomllib.loads(default_scenario_path().read_text())
+
+
+def shipped_value(section: str, key: str):
+    """A value of the shipped scenario (``problems/paper.toml``) as its file gives it (degrees in ``*_deg`` keys)."""
+    return _shipped_scenario()[section][key]
+
+
+def scenario_default(section: str, key: str, unit: str = "", *, words: str = "scenario") -> str:
+    """``"default: scenario, 8 m/s"``: a help text's default that a scenario gives, with the shipped scenario's value
+    (a range ``[start, stop, count]`` as ``"0 to 40 deg, 41 values"``, a list as ``"30, 45 deg"``).
+
+    Parameters
+    ----------
+    section, key : str
+        The scenario's table and key (``"trim"``, ``"level_airspeed_mps"``).
+    unit : str
+        The value's unit as the flag takes it (``"m/s"``; empty for a count or a name).
+    words : str
+        How the help names the default before its value.
+    """
+    v = shipped_value(section, key)
+    if isinstance(v, list) and (key.endswith("_range_deg") or key == "speeds_mps"):
+        text = f"{v[0]:g} to {v[1]:g}{' ' + unit if unit else ''}, {v[2]:g} values"
+    else:
+        text = ", ".join(f"{x:g}" if isinstance(x, (int, float)) else str(x) for x in (v if isinstance(v, list)
+                                                                                      else [v]))
+        text += f" {unit}" if unit else ""
+    return f"default: {words}, {text}"
 
 
 def _flag(name: str) -> str:

@@ -16,6 +16,7 @@ from ..design.model import valid_design_keys
 from ..design.optimize import optimize_design
 from ..plotting.common import save_figure
 from ..plotting.design import plot_design_map
+from .common import LEVEL_AIRSPEED, scenario_default
 
 __all__ = ["add_design_commands", "DESIGN_HANDLERS"]
 
@@ -34,7 +35,8 @@ def add_design_commands(sub, fmt, common) -> None:
                         f"{', '.join(k for k in valid_design_keys() if k not in LEVEL_FREE_KEYS)}")
     d.add_argument("--case", choices=["level"], default="level",
                    help="level: free tail pitch and flapping frequency, target mean airspeed --speed, zero climb")
-    d.add_argument("--speed", type=float, default=None, help="level-flight mean airspeed [m/s] (default: scenario)")
+    d.add_argument("--speed", type=float, default=None, help="level-flight mean airspeed [m/s] "
+                   f"({scenario_default('trim', 'level_airspeed_mps', 'm/s', words=LEVEL_AIRSPEED)})")
     d.add_argument("--scheduler", default="serial", metavar="serial|local|tcp://HOST:PORT",
                    help="where the chunks run: this process, a dask.distributed LocalCluster, or a running Dask "
                         "scheduler (the non-serial ones need the [distributed] extra)")

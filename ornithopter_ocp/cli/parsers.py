@@ -11,12 +11,16 @@ from ..control.planner.nlp import PlannerSettings
 from ..periodic.riccati import DEFAULT_MAX_DEVIATIONS
 from ..study.plan import STAGES
 from .bifurcation import add_boundary_command
+from .common import LEVEL_AIRSPEED, shipped_value
+from .common import scenario_default as _sd
 from .design import add_design_commands
 from .track import add_track_command
 
 __all__ = ["add_subcommands"]
 
 _PLAN = PlannerSettings()
+#: how the help names a default of the scenario's [trim]
+_ALTITUDE = "the scenario's trim altitude"
 #: the default of --case with --trim FILE
 _CASE_OF_TRIM = "with --trim, the file's case, and another --case is refused"
 
@@ -63,6 +67,12 @@ def _dof(p):
                         "wings, fin and rudder (lateral modes)")
 
 
+def _climb() -> str:
+    """The shipped scenario's climb of the level-up, from its trim altitude to its target."""
+    start, target = shipped_value("trim", "altitude_m"), shipped_value("levelup", "target_altitude_m")
+    return f"{target - start:+.4g} m ({start:g} to {target:g} m)"
+
+
 def _wing(sub, fmt):
     w = sub.add_parser("wing", help="cycle-mean wing loads in a frozen free stream", formatter_class=fmt,
                        description="Cycle-mean lift, thrust, input power and separated fraction of the two wings in a "
@@ -93,16 +103,20 @@ def _sweep(sub, fmt):
                                    "and the automatically selected cruise condition.")
     _common(s, scenario=True)
     s.add_argument("--fidelity", choices=["delaurier1993", "extended"], default="extended", help="strip theory")
-    s.add_argument("--speed", type=float, default=None, help="free stream U [m/s] (default: scenario)")
-    s.add_argument("--frequency", type=float, default=None, help="flapping frequency [Hz] (default: scenario)")
-    s.add_argument("--axis-angle-deg", type=float, default=None, help="flapping-axis angle [deg] (default: scenario)")
-    s.add_argument("--amplitudes-deg", type=float, nargs="+", default=None, help="flapping amplitudes [deg] (default: scenario)")
+    s.add_argument("--speed", type=float, default=None,
+                   help=f"free stream U [m/s] ({_sd('sweep', 'speed_mps', 'm/s')})")
+    s.add_argument("--frequency", type=float, default=None,
+                   help=f"flapping frequency [Hz] ({_sd('sweep', 'frequency_hz', 'Hz')})")
+    s.add_argument("--axis-angle-deg", type=float, default=None,
+                   help=f"flapping-axis angle [deg] ({_sd('sweep', 'axis_angle_deg', 'deg')})")
+    s.add_argument("--amplitudes-deg", type=float, nargs="+", default=None,
+                   help=f"flapping amplitudes [deg] ({_sd('sweep', 'amplitudes_deg', 'deg')})")
     s.add_argument("--twist-range-deg", type=float, nargs=3, default=None, metavar=("START", "STOP", "COUNT"),
-                   help="tip twist amplitudes [deg] (default: scenario)")
+                   help=f"tip twist amplitudes [deg] ({_sd('sweep', 'twist_range_deg', 'deg')})")
     s.add_argument("--phase-range-deg", type=float, nargs=3, default=None, metavar=("START", "STOP", "COUNT"),
-                   help="twist phases [deg] (default: scenario)")
-    s.add_argument("--strips", type=int, default=None, help="strips per wing (default: scenario)")
-    s.add_argument("--samples", type=int, default=None, help="time samples per cycle (default: scenario)")
+                   help=f"twist phases [deg] ({_sd('sweep', 'phase_range_deg', 'deg')})")
+    s.add_argument("--strips", type=int, default=None, help=f"strips per wing ({_sd('sweep', 'strips')})")
+    s.add_argument("--samples", type=int, default=None, help=f"time samples per cycle ({_sd('sweep', 'samples')})")
     s.add_argument("--threads", type=int, default=2, help="threads of the mapped evaluation")
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -154,16 +168,17 @@ def _trims(sub, fmt):
             tp.add_argument("--turn-rate-deg-s", type=float, default=None,
                             help="mean heading rate of --case turn [deg/s], right turn + (required with it; default: none)")
             tp.add_argument("--speed", type=float, default=None, help="level-cruise mean airspeed [m/s] "
-                            "(default: scenario)")
+                            f"({_sd('trim', 'level_airspeed_mps', 'm/s')})")
         if name == "modes":
             _trim_file(tp)
             tp.add_argument("--continuation-steps", type=int, default=None,
-                            help="steps of the amplitude continuation that cross-checks the branches (default: scenario)")
+                            help="steps of the amplitude continuation that cross-checks the branches "
+                                 f"({_sd('modes', 'continuation_steps')})")
             tp.add_argument("--fast", action="store_true",
                             help="condensation and harmonic branches only (no CVODES, mesh and continuation checks)")
         if name == "trim-curve":
             tp.add_argument("--speeds", type=float, nargs=3, default=None, metavar=("FROM", "TO", "COUNT"),
-                            help="mean airspeeds [m/s] (default: scenario)")
+                            help=f"mean airspeeds [m/s] ({_sd('trim_curve', 'speeds_mps', 'm/s')})")
         if name == "calibrate":
             tp.add_argument("--write", type=Path, default=None, metavar="FILE",
                             help="store the calibrated twist phase and mass-centre x in this existing vehicle "
@@ -179,15 +194,18 @@ def _levelup(sub, fmt):
     lu.add_argument("--case", choices=["paper", "level"], default=None,
                     help="the trim flown from: paper, free tail pitch from the paper's start; level, free tail pitch "
                          f"and frequency at --speed (default: paper; {_CASE_OF_TRIM})")
-    lu.add_argument("--speed", type=float, default=None, help="mean airspeed of --case level [m/s] (default: the "
-                    "scenario's level airspeed)")
+    lu.add_argument("--speed", type=float, default=None, help="mean airspeed of --case level [m/s] "
+                    f"({_sd('trim', 'level_airspeed_mps', 'm/s', words=LEVEL_AIRSPEED)})")
     lu.add_argument("--start-altitude", type=float, default=None, help="altitude of the trim flown from [m] "
-                    "(default: the scenario's trim altitude)")
+                    f"({_sd('trim', 'altitude_m', 'm', words=_ALTITUDE)})")
     lu.add_argument("--target-altitude", type=float, default=None, help="final altitude [m] (default: the start "
-                    "altitude plus the scenario's climb)")
-    lu.add_argument("--duration", type=float, default=None, help="[s], whole wingbeats (default: scenario)")
+                    f"altitude plus the scenario's climb, {_climb()})")
+    lu.add_argument("--duration", type=float, default=None,
+                    help=f"[s], whole wingbeats ({_sd('levelup', 'duration_s', 's')})")
     lu.add_argument("--replay-steps-deg", type=float, nargs=2, default=None, metavar=("FIRST", "SECOND"),
-                    help="replay tail pitch relative to the trim from each step time [deg] (default: scenario)")
+                    help="replay tail pitch relative to the trim from each step time [deg] "
+                         f"({_sd('levelup', 'replay_steps_deg', 'deg')}; the steps at "
+                         f"{', '.join(f'{t:g}' for t in shipped_value('levelup', 'step_times_s'))} s)")
     lu.add_argument("--intervals-per-beat", type=int, default=_PLAN.intervals_per_beat,
                     help="planner collocation intervals per wingbeat")
     lu.add_argument("--degree", type=int, default=_PLAN.degree, help="planner collocation degree")
@@ -237,16 +255,22 @@ def _study(sub, fmt):
     b.add_argument("--case", choices=["paper", "turn"], default="paper",
                    help="paper: the paper case continued in --parameter; turn: steady level turns at --speed from "
                         "straight flight to the tightest one, in six degrees of freedom")
-    b.add_argument("--speed", type=float, default=None, help="mean airspeed of --case turn [m/s] (default: the "
-                   "scenario's level airspeed)")
+    b.add_argument("--speed", type=float, default=None, help="mean airspeed of --case turn [m/s] "
+                   f"({_sd('trim', 'level_airspeed_mps', 'm/s', words=LEVEL_AIRSPEED)})")
     b.add_argument("--max-turn-rate-deg-s", type=float, default=180.0, help="largest turn rate of --case turn "
                    "[deg/s]")
     b.add_argument("--turn-step-deg-s", type=float, default=10.0, help="turn-rate step of --case turn [deg/s]")
-    b.add_argument("--parameter", default=None, help=f"control or parameter to continue, one of {', '.join(FREE_CHOICES)} (default: scenario, tail_pitch)")
-    b.add_argument("--from-deg", type=float, default=None, help="start of the range [deg] (angles; default: scenario)")
-    b.add_argument("--to-deg", type=float, default=None, help="end of the range [deg] (angles; default: scenario)")
-    b.add_argument("--from", dest="from_value", type=float, default=None, help="start of the range [SI] (the parameters that are not angles; default: scenario)")
-    b.add_argument("--to", dest="to_value", type=float, default=None, help="end of the range [SI] (the parameters that are not angles; default: scenario)")
+    b.add_argument("--parameter", default=None, help="control or parameter to continue, one of "
+                   f"{', '.join(FREE_CHOICES)} ({_sd('branches', 'parameter')})")
+    b.add_argument("--from-deg", type=float, default=None,
+                   help=f"start of the range [deg] (angles; {_sd('branches', 'from_deg', 'deg')})")
+    b.add_argument("--to-deg", type=float, default=None,
+                   help=f"end of the range [deg] (angles; {_sd('branches', 'to_deg', 'deg')})")
+    not_angle = ("the parameters that are not angles, and required for them: the scenario's range, from_deg and "
+                 "to_deg, is an angle's; default: none")
+    b.add_argument("--from", dest="from_value", type=float, default=None,
+                   help=f"start of the range [SI] ({not_angle})")
+    b.add_argument("--to", dest="to_value", type=float, default=None, help=f"end of the range [SI] ({not_angle})")
     b.add_argument("--include-inverted", action="store_true",
                    help="count level trims flying on the back (mean pitch beyond 90 deg) among the level trims")
     b.add_argument("--no-margins", action="store_true",
@@ -274,9 +298,11 @@ def _study(sub, fmt):
 def _stabilize_options(st):
     """``stabilize``: the gust and the Bryson weights of the periodic law (largest acceptable deviations)."""
     st.add_argument("--gust-amplitude", type=float, default=None, help="1-cosine vertical gust peak [m/s], up + "
-                    "(default: scenario, 1 m/s)")
-    st.add_argument("--gust-duration", type=float, default=None, help="gust length [s] (default: scenario, 0.5 s)")
-    st.add_argument("--gust-start", type=float, default=None, help="gust onset [s] (default: scenario, 1 s)")
+                    f"({_sd('stabilize', 'gust_amplitude_mps', 'm/s')})")
+    st.add_argument("--gust-duration", type=float, default=None,
+                    help=f"gust length [s] ({_sd('stabilize', 'gust_duration_s', 's')})")
+    st.add_argument("--gust-start", type=float, default=None,
+                    help=f"gust onset [s] ({_sd('stabilize', 'gust_start_s', 's')})")
     dev = DEFAULT_MAX_DEVIATIONS
     st.add_argument("--max-pitch-deg", type=float, default=None, help="Bryson weight: largest acceptable pitch "
                     f"deviation [deg] (default: {math.degrees(dev['theta']):.3g} deg; 3 DOF)")

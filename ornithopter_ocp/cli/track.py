@@ -6,10 +6,10 @@ from __future__ import annotations
 import sys
 
 from ..control.predictive import CONTROLLERS, MpcSettings
-from ..control.predictive.controller import JACOBIANS
+from ..control.predictive.controller import JACOBIANS, MPC_MINIMA
 from ..control.predictive.setup import STEPS_PER_PERIOD
 from ..study.stages_track import track_stage
-from .common import context_of, emit
+from .common import context_of, emit, scenario_default, shipped_value
 from .trims import given_trim, note_lines
 
 __all__ = ["add_track_command", "TRACK_HANDLERS"]
@@ -33,21 +33,33 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
     trim_file(tr)
     tr.add_argument("--controller", choices=list(CONTROLLERS), default="mpc",
                     help="lqr: the time-varying LQR about the plan; mpc: receding-horizon predictive control")
+    climb = shipped_value("levelup", "target_altitude_m") - shipped_value("trim", "altitude_m")
     tr.add_argument("--target-altitude", type=float, default=None, help="final altitude [m] (default: the trim's "
-                    "altitude plus the scenario's climb)")
-    tr.add_argument("--duration", type=float, default=None, help="[s], whole wingbeats (default: scenario)")
+                    f"altitude plus the scenario's climb, {climb:+.4g} m)")
+    tr.add_argument("--duration", type=float, default=None,
+                    help=f"[s], whole wingbeats ({scenario_default('levelup', 'duration_s', 's')})")
+    divisors = [d for d in range(MPC_MINIMA["updates_per_beat"], STEPS_PER_PERIOD + 1) if STEPS_PER_PERIOD % d == 0]
     tr.add_argument("--updates-per-beat", type=int, default=_MPC.updates_per_beat,
-                    help="mpc: control updates (and horizon intervals) per wingbeat, a divisor of 64")
-    tr.add_argument("--horizon-beats", type=int, default=_MPC.horizon_beats, help="mpc: wingbeats ahead")
-    tr.add_argument("--substeps", type=int, default=_MPC.substeps, help="mpc: RK4 steps of its model per interval")
+                    help=f"mpc: control updates (and horizon intervals) per wingbeat, a divisor of {STEPS_PER_PERIOD} "
+                         f"(accepted: {', '.join(map(str, divisors[:-1]))} or {divisors[-1]})")
+    tr.add_argument("--horizon-beats", type=int, default=_MPC.horizon_beats,
+                    help=f"mpc: wingbeats ahead ({_at_least('horizon_beats')})")
+    tr.add_argument("--substeps", type=int, default=_MPC.substeps,
+                    help=f"mpc: RK4 steps of its model per interval ({_at_least('substeps')})")
     tr.add_argument("--sqp-iterations", type=int, default=_MPC.iterations,
-                    help="mpc: SQP steps per update (1: the real-time iteration)")
+                    help=f"mpc: SQP steps per update, 1: the real-time iteration ({_at_least('iterations')})")
     tr.add_argument("--jacobians", choices=list(JACOBIANS), default=_MPC.jacobians,
                     help="mpc: the QP's dynamics linearised along the planned flight (computed once; the nonlinear "
                          "map at the iterate) or at each iterate (the full Gauss-Newton step)")
     tr.add_argument("--max-commanded-rate", type=float, default=_MPC.max_commanded_rate,
                     help="mpc: a cost on the rate asked of the tail servo, |u - s| / tau, with this Bryson deviation "
-                         "[rad/s] (default: none, the tracking LQR's cost alone; the rate limit is a constraint)")
+                         "[rad/s] (accepted: a finite rate > 0 rad/s; default: none, the tracking LQR's cost alone; "
+                         "the rate limit is a constraint)")
+
+
+def _at_least(field: str) -> str:
+    """The accepted range of an integer setting of the predictive controller."""
+    return f"accepted: an integer >= {MPC_MINIMA[field]}"
 
 
 def _cmd_track(args) -> int:

@@ -26,11 +26,13 @@ import numpy as np
 from .prediction import horizon_function, interval_function, interval_value_function
 from .qp import HorizonQp, QpFailure
 
-__all__ = ["MpcSettings", "PredictiveController", "JACOBIANS", "plan_jacobians"]
+__all__ = ["MpcSettings", "PredictiveController", "JACOBIANS", "MPC_MINIMA", "plan_jacobians"]
 
 #: where the QP's dynamics are linearised: along the planned flight (frozen, the map's value at the iterate), or
 #: at the iterate itself (the full Gauss-Newton step)
 JACOBIANS = ("plan", "iterate")
+#: the smallest value of each of the settings' counts (an integer at least this)
+MPC_MINIMA = {"updates_per_beat": 2, "horizon_beats": 1, "substeps": 1, "iterations": 1}
 
 
 @dataclass(frozen=True)
@@ -76,7 +78,7 @@ class MpcSettings:
         r = self.max_commanded_rate
         if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0):
             raise ValueError(f"MpcSettings.max_commanded_rate = {r!r}; expected a rate > 0 [rad/s] or None")
-        for name, low in (("updates_per_beat", 2), ("horizon_beats", 1), ("substeps", 1), ("iterations", 1)):
+        for name, low in MPC_MINIMA.items():
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
                 raise ValueError(f"MpcSettings.{name} = {v!r}; expected an integer >= {low}")
