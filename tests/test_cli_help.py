@@ -111,3 +111,11 @@ def test_python_dash_m_help(command):
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "--trim FILE" in out.stdout
+
+
+def test_track_and_turn_say_when_their_out_may_be_left_out():
+    texts = {(name, a.option_strings[0]): text for name, a, text in _options()}
+    for command in ("track", "turn"):
+        text = texts[(command, "--out")]
+        assert "default: ./results" in text and "manifest.json" in text and "--out is required" in text, text
+    assert "default" not in texts[("levelup", "--out")]  # the other commands require it

@@ -16,7 +16,8 @@ from pathlib import Path
 import pytest
 
 from ornithopter_ocp.analysis.scenario import load_scenario
-from ornithopter_ocp.cli.main import main
+from ornithopter_ocp.cli.common import check_args
+from ornithopter_ocp.cli.main import build_parser, main
 
 
 def _bad_vehicle(folder: Path) -> Path:
@@ -75,6 +76,28 @@ def test_refusals_speak_the_flag_and_unit_the_user_typed(tmp_path, capsys, argv,
     # not the library's names and units (radians, the schedule, the flag of another option, a bare argument name)
     assert not any(w in err for w in (" rad", "[rad]", "tail schedule", "--tail-pitch-deg", "duration = ", "max_iter"))
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command", [["turn", "--heading-change-deg", "90"], ["track"]])
+def test_track_and_turn_without_out_never_write_into_a_studys_results(command, tmp_path, monkeypatch, capsys):
+    study = tmp_path / "study"
+    (study / "results").mkdir(parents=True)
+    (study / "results" / "manifest.json").write_text('{"stages": {}}')
+    monkeypatch.chdir(study)
+    assert main(command) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--out not given" in err and "expected --out DIR" in err, err
+    assert [p.name for p in (study / "results").iterdir()] == ["manifest.json"]
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])  # the repository's root: its tracked results/
+    assert main(command) == 2 and "--out not given" in capsys.readouterr().err
+    monkeypatch.chdir(tmp_path)  # elsewhere the old default stands (the scripts that relied on it keep working)
+    args = build_parser().parse_args(command)
+    check_args(args)
+    assert args.out == Path("results") and not (tmp_path / "results").exists()
+    monkeypatch.chdir(study)  # and an explicit --out results is the user's choice
+    args = build_parser().parse_args([*command, "--out", "results"])
+    check_args(args)
+    assert args.out == Path("results")
 
 
 def _interrupt(argv, out: Path, delay_s: float) -> tuple[int, str, str]:

@@ -18,7 +18,7 @@ from ..study.reproduce import check_output_folder
 from ..vehicle.file import load_vehicle
 
 __all__ = ["LIMITS", "MAX_SWEEP_POINTS", "check_number", "check_args", "scenario_of", "context_of", "emit", "override",
-           "shipped_value", "scenario_default"]
+           "shipped_value", "scenario_default", "DEFAULT_OUT", "GUARDED_OUT_COMMANDS", "default_out"]
 
 #: plausibility limits of command-line numbers: flag -> (low, high, unit); ``--samples`` from 16 per cycle (measured
 #: on the reference wing: 2 samples miss the mean lift by 7 %, 8 by 2.6 %, 16 by 0.03 %)
@@ -143,6 +143,8 @@ def check_args(args) -> None:
     _check_turn_args(args)
     if getattr(args, "command", "") == "turn" and args.heading_change_deg == 0:
         raise ValueError("--heading-change-deg = 0; expected a change with 0 < |H| <= 180 deg (right turn +)")
+    if getattr(args, "command", "") in GUARDED_OUT_COMMANDS and args.out is None:
+        args.out = default_out()
     if getattr(args, "out", None) is not None:
         check_output_folder(args.out)
     if getattr(args, "write", None) is not None:
@@ -173,6 +175,34 @@ def _check_trim_file_args(args) -> None:
     if given:
         raise ValueError(f"--trim {args.trim} with {', '.join(_flag(f) for f in given)}; the trim file fixes the trim "
                          "(its case, speed and altitude): give one or the other")
+
+
+#: the output folder of the commands that may be run without ``--out`` (relative to the working folder)
+DEFAULT_OUT = "results"
+#: the commands whose ``--out`` may be left out (kept for the scripts written when it defaulted to ``results``)
+GUARDED_OUT_COMMANDS = ("track", "turn")
+
+
+def _study_results(folder: Path) -> str | None:
+    """Why ``folder`` is a study's results folder, which a command's files would overwrite (None: it is not)."""
+    if (folder / "manifest.json").is_file():
+        return "holds a study's results (the manifest.json of 'reproduce')"
+    repo = Path(__file__).resolve().parents[2]  # the source checkout this package runs from, if it is one
+    if (repo / ".git").exists() and folder.resolve() == (repo / DEFAULT_OUT).resolve():
+        return "is the repository's tracked results folder"
+    return None
+
+
+def default_out() -> Path:
+    """The output folder of a command without ``--out`` (``track``, ``turn``): ``./results``, unless that folder is a
+    study's results (the tracked ``results/`` of the repository, or any folder with the manifest of ``reproduce``),
+    which the command's files would overwrite: then ``--out`` is required (ValueError saying so)."""
+    out = Path(DEFAULT_OUT)
+    why = _study_results(out)
+    if why is not None:
+        raise ValueError(f"--out not given, and its default {out.absolute()} {why}; expected --out DIR for this "
+                         f"command's files (--out {DEFAULT_OUT} to write there anyway)")
+    return out
 
 
 #: commands whose ``--case`` defaults to None: the paper case without ``--trim``, the trim file's case with it

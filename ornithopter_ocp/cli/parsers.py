@@ -11,7 +11,7 @@ from ..control.planner.nlp import PlannerSettings
 from ..periodic.riccati import DEFAULT_MAX_DEVIATIONS
 from ..study.plan import STAGES
 from .bifurcation import add_boundary_command
-from .common import LEVEL_AIRSPEED, shipped_value
+from .common import DEFAULT_OUT, LEVEL_AIRSPEED, shipped_value
 from .common import scenario_default as _sd
 from .design import add_design_commands
 from .track import add_track_command
@@ -32,13 +32,22 @@ def _out_folder(text: str) -> Path:
     return Path(text)
 
 
-def _common(p, *, out: bool = True, scenario: bool = False, json_flag: bool = False, required_out: bool = True):
+def _common(p, *, out: bool = True, scenario: bool = False, json_flag: bool = False, required_out: bool = True,
+            guarded_out: bool = False):
+    """The shared flags; ``guarded_out``: ``--out`` may be left out, for ``./results`` unless that is a study's results
+    folder (:func:`~ornithopter_ocp.cli.common.default_out`)."""
     p.add_argument("--config", type=Path, default=None, help="vehicle TOML file (default: the scenario's, "
                    "the shipped problems/cybird_p1.toml)")
     if scenario:
         p.add_argument("--scenario", type=Path, default=None,
                        help="study scenario TOML file (default: the shipped problems/paper.toml)")
-    if out:
+    if guarded_out:
+        p.add_argument("--out", type=_out_folder, default=None,
+                       help=f"output folder (created; checked writable before computing) (default: ./{DEFAULT_OUT}, "
+                            "kept for the scripts that rely on it, unless that folder holds a study's "
+                            "results, the manifest.json of 'reproduce' (as the repository's tracked results/ does): "
+                            "then --out is required, as for the other commands, and '--out results' writes there)")
+    elif out:
         p.add_argument("--out", type=_out_folder, required=required_out, default=None if required_out else Path("results"),
                        help="output folder (created; checked writable before computing)")
     if json_flag:
@@ -236,7 +245,7 @@ def _turn(sub, fmt):
                         "at the same altitude, with the vehicle's servos in the model: planned by multiple shooting "
                         "over wingbeats, re-flown by CVODES (heading, altitude, bank), and tracked by a wingbeat-rate "
                         "time-varying LQR on vehicles with the scenario's mass and mass-centre errors.")
-    _common(tu, scenario=True, json_flag=True, required_out=False)
+    _common(tu, scenario=True, json_flag=True, guarded_out=True)
     _trim_file(tu)
     tu.add_argument("--heading-change-deg", type=float, required=True,
                     help="heading change [deg], right turn +, 0 < |H| <= 180")

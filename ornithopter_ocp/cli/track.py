@@ -29,7 +29,7 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
                         "the time-varying LQR (lqr) or the nonlinear model predictive controller (mpc: a real-time "
                         "iteration per update, structured QP by HPIPM, the servo's travel and rate as constraints). "
                         "Both use the nominal model; the plant is flown independently.")
-    common(tr, scenario=True, json_flag=True, required_out=False)
+    common(tr, scenario=True, json_flag=True, guarded_out=True)
     trim_file(tr)
     tr.add_argument("--controller", choices=list(CONTROLLERS), default="mpc",
                     help="lqr: the time-varying LQR about the plan; mpc: receding-horizon predictive control")
