@@ -14,7 +14,9 @@ from ornithopter_ocp.analysis.trim import TrimProblem
 from ornithopter_ocp.cli import trims as cli_trims
 from ornithopter_ocp.cli.common import check_args
 from ornithopter_ocp.cli.main import build_parser, main
+from ornithopter_ocp.control.heading.track import HeadingTracking
 from ornithopter_ocp.control.planner.planner import PlanError
+from ornithopter_ocp.core.record import Check, SolveRecord
 from ornithopter_ocp.study import stages_control, stages_heading, stages_track
 from ornithopter_ocp.study.context import StudyContext
 from ornithopter_ocp.study.trim_file import trim_file_checksum
@@ -264,6 +266,44 @@ def test_turn_starts_from_a_six_dof_trim_file(tmp_path, monkeypatch, cold_trims)
         main(["turn", "--heading-change-deg", "90", "--out", str(tmp_path / "o"), "--trim",
               str(tmp_path / "t" / "trim_paper_6dof.json")])
     assert len(cold_trims) == n and seen["trim"].success
+
+
+def test_a_turn_that_misses_the_tracking_target_says_so_in_its_summary(tmp_path, monkeypatch, capsys):
+    """The plan and its checks passed, the tracking missed the study's target (a heavier vehicle's turn): the summary's
+    first line says both, with the target and the measured value, and the error line the same (exit 2)."""
+    plan = SimpleNamespace(success=True, beats=48, duration=6.0, flight=None, to_json=lambda: {"stand_in": True},
+                           record=SolveRecord(converged=True, status="solved", method="SQP", iterations=5,
+                                              checks=(Check(name="reflight", value=1e-4, tolerance=1e-2),)),
+                           verification={"heading_change_deg": 90.0, "altitude_error_m": 1e-3, "max_bank_rad": 0.5,
+                                         "max_altitude_deviation_m": 0.1})
+    flight = {"heading_error_deg": 1.0, "altitude_error_m": 0.1}
+    case = {"name": "mass +10 %", "mass_factor": 1.1, "mass_centre_shift_m": 0.0, "improvement": 1 / 0.28,
+            "open_loop": flight, "closed_loop": flight}
+    tracking = HeadingTracking(cases=[case], info={"hold_s": 4.0, "min_improvement": 5.0}, record=SolveRecord(
+        converged=True, status="tracked", checks=(Check(name="improvement", value=0.28, tolerance=0.2),
+                                                  Check(name="servo_rate", value=0.5, tolerance=1.0))))
+    monkeypatch.setattr(stages_heading, "servo_trim", lambda ctx: (None, None))
+    monkeypatch.setattr(stages_heading, "plan_heading_change", lambda *a, **kw: plan)
+    monkeypatch.setattr(stages_heading, "heading_tracking_law", lambda *a: None)
+    monkeypatch.setattr(stages_heading, "track_heading_plan", lambda *a, **kw: tracking)
+    monkeypatch.setattr(stages_heading, "build_model", lambda *a, **kw: None)
+    monkeypatch.setattr(stages_heading, "with_servos", lambda m: m)
+    assert main(["turn", "--heading-change-deg", "90", "--out", str(tmp_path)]) == 2
+    cap = capsys.readouterr()
+    first = cap.out.splitlines()[0]
+    target = "tracking improvement (open- over closed-loop final error of the worst perturbed case) 3.57x, target " \
+             "at least 5x"
+    assert "the plan converged and its checks passed (reflight" in first and f"study's target was MISSED: {target}" \
+        in first and "servo" not in first
+    assert cap.err.strip() == f"ornithopter-ocp turn: error: the plan is verified, but the study's target was missed: " \
+                              f"{target}"
+    both = dict(tracking.to_json(), record=SolveRecord(converged=True, status="tracked", checks=(
+        Check(name="improvement", value=0.28, tolerance=0.2), Check(name="servo_rate", value=1.5, tolerance=1.0))).to_json())
+    assert stages_heading.missed_targets(both) == [target, "largest servo rate the closed loops ask 1.5 times the "
+                                                           "servo's rate limit, target at most 1 times"]
+    met = dict(both, record=SolveRecord(converged=True, status="tracked", checks=(
+        Check(name="improvement", value=0.1, tolerance=0.2),)).to_json())
+    assert stages_heading.missed_targets(met) == []
 
 
 @pytest.mark.slow

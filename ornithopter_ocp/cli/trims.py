@@ -20,7 +20,7 @@ from ..study.reproduce import reproduce
 from ..study.stages_branches import branch_stage
 from ..study.stages_control import stabilize_stage
 from ..study.servo_trims import with_servo_trim
-from ..study.stages_heading import heading_stage
+from ..study.stages_heading import heading_stage, missed_targets
 from ..study.stages_lateral import stabilize_6dof_stage
 from ..study.stages_modes import compare_with_paper
 from ..study.stages_trim import CALIBRATION, TRIM_CURVE, level_trim, paper_trim, trim_line
@@ -328,8 +328,10 @@ def _cmd_turn(args) -> int:
                          "conditions)") from None
     emit(args, "\n".join([res.summary] + note_lines(getattr(ctx.start_trim, "notes", ()))), res.data)
     if res.exit_code:
-        if res.value.success:  # the plan is verified: the tracking missed
-            why = "the tracking missed: " + res.data.get("tracking", {}).get("message", "")
+        if res.value.success:  # the plan is verified: the tracking missed the study's target
+            tracking = res.data.get("tracking", {})
+            why = "the plan is verified, but the study's target was missed: " + (
+                "; ".join(missed_targets(tracking)) if "record" in tracking else tracking.get("message", ""))
         else:
             why = res.value.record.describe() + f". {res.value.info.get('advice', '')}"
         print("ornithopter-ocp turn: error: " + why, file=sys.stderr)

@@ -17,10 +17,37 @@ from ..vehicle.dynamics import build_model
 from .context import Stage, StageResult, StudyContext
 from .stages_lateral import servo_trim
 
-__all__ = ["HEADING", "DEFAULT_HEADING_CHANGE_DEG", "heading_stage", "report_lines"]
+__all__ = ["HEADING", "DEFAULT_HEADING_CHANGE_DEG", "heading_stage", "missed_targets", "report_lines"]
 
 #: the heading change of the study [deg]
 DEFAULT_HEADING_CHANGE_DEG = 90.0
+
+
+def missed_targets(tracking: dict) -> list[str]:
+    """The study's targets that a heading change's tracking missed, each named with its measured value and its target
+    (empty: every target met).
+
+    Parameters
+    ----------
+    tracking : dict
+        The tracking's JSON (:meth:`HeadingTracking.to_json`, ``heading_change.json``'s ``tracking``).
+    """
+    out = []
+    for c in tracking["record"]["checks"]:
+        if c["passed"]:
+            continue
+        value, tol = c["value"], c["tolerance"]
+        if c["name"] == "improvement":  # the check is on its inverse, closed / open
+            target = tracking.get("info", {}).get("min_improvement", 1.0 / tol)
+            out.append(f"tracking improvement (open- over closed-loop final error of the worst perturbed case) "
+                       f"{tracking['worst_improvement']:.3g}x, target at least {target:g}x")
+        elif c["name"] == "servo_rate":
+            out.append("largest servo rate the closed loops ask "
+                       + ("not measured" if value is None else f"{value:.3g} times the servo's rate limit")
+                       + f", target at most {tol:g} times")
+        else:
+            out.append(f"{c['name']} {'not measured' if value is None else f'{value:.3g}'}, target at most {tol:.3g}")
+    return out
 
 
 def heading_stage(ctx: StudyContext, *, heading_change_deg: float = DEFAULT_HEADING_CHANGE_DEG,
@@ -65,6 +92,11 @@ def heading_stage(ctx: StudyContext, *, heading_change_deg: float = DEFAULT_HEAD
         tracking = track_heading_plan(plan, trim, models, law=heading_tracking_law(plant, trim, plan))
         data["tracking"] = tracking.to_json()
         ok = ok and tracking.success
+        missed = missed_targets(data["tracking"])
+        if missed:  # the exit code 2 explained on the first line: the plan passed, the study's target did not
+            lines[0] = (f"heading change {heading_change_deg:+g} deg -> {ctx.out}: the plan converged and its checks "
+                        f"passed ({'; '.join(c.summary() for c in plan.record.checks)}), but the study's target was "
+                        f"MISSED: {'; '.join(missed)}")
         lines.append(f"  tracked (wingbeat-rate TV-LQR, {tracking.info['hold_s']:g} s straight after): worst final-error "
                      f"improvement over the open loop {tracking.worst_improvement:.1f}x")
         for c in tracking.cases:
