@@ -179,7 +179,7 @@ def _check_trim_file_args(args) -> None:
 
 #: the output folder of the commands that may be run without ``--out`` (relative to the working folder)
 DEFAULT_OUT = "results"
-#: the commands whose ``--out`` may be left out (kept for the scripts written when it defaulted to ``results``)
+#: the commands whose ``--out`` may be left out (a default kept for the scripts that rely on it)
 GUARDED_OUT_COMMANDS = ("track", "turn")
 
 
