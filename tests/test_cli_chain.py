@@ -4,15 +4,22 @@ of another vehicle, other degrees of freedom, a damaged or an unverified one is 
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
 from ornithopter_ocp.analysis.scenario import load_scenario
 from ornithopter_ocp.analysis.trim import TrimProblem
 from ornithopter_ocp.cli import trims as cli_trims
-from ornithopter_ocp.cli.main import main
+from ornithopter_ocp.cli.common import check_args
+from ornithopter_ocp.cli.main import build_parser, main
+from ornithopter_ocp.control.heading.track import HeadingTracking
+from ornithopter_ocp.control.planner.planner import PlanError
+from ornithopter_ocp.core.record import Check, SolveRecord
 from ornithopter_ocp.study import stages_control, stages_heading, stages_track
+from ornithopter_ocp.study.context import StudyContext
 from ornithopter_ocp.study.trim_file import trim_file_checksum
 from ornithopter_ocp.vehicle.file import default_config_path
 
@@ -26,6 +33,14 @@ def trim_file(tmp_path_factory):
     out = tmp_path_factory.mktemp("trim")
     assert main(["trim", "--json", "--out", str(out)]) == 0
     return out / "trim_paper.json"
+
+
+@pytest.fixture(scope="module")
+def level_trim_file(tmp_path_factory):
+    """The level trim at 10 m/s (its notes: partly stalled, the vehicle file's frequency freed)."""
+    out = tmp_path_factory.mktemp("level")
+    assert main(["trim", "--case", "level", "--speed", "10", "--out", str(out)]) == 0
+    return out / "trim_level.json"
 
 
 @pytest.fixture
@@ -123,6 +138,37 @@ def test_damaged_unverified_and_other_dof_files_are_refused(trim_file, tmp_path,
     assert "--case paper" in _refusal(["levelup", "--out", str(tmp_path / "o"), "--speed", "8"], capsys)
 
 
+def test_a_case_that_disagrees_with_the_trim_file_is_refused_naming_both(level_trim_file, tmp_path, capsys,
+                                                                          monkeypatch):
+    for command in (["levelup"], ["modes", "--fast"]):
+        line = _refusal([*command, "--out", str(tmp_path / "o"), "--trim", str(level_trim_file), "--case", "paper"],
+                        capsys)
+        assert f"--trim {level_trim_file} with --case paper" in line and "a trim of --case level" in line
+    assert not (tmp_path / "o").exists()
+    seen = {}
+
+    def replay(model, trim, **kw):
+        seen["trim"] = trim
+        raise Stop
+
+    monkeypatch.setattr(cli_trims, "replay", replay)
+    with pytest.raises(Stop):  # the file's own case is accepted
+        main(["levelup", "--out", str(tmp_path), "--trim", str(level_trim_file), "--case", "level"])
+    assert seen["trim"].means["airspeed"] == pytest.approx(10.0, abs=1e-6)
+    with pytest.raises(Stop):  # no --case, no --trim: the paper case
+        main(["levelup", "--out", str(tmp_path)])
+    assert seen["trim"].means["airspeed"] == pytest.approx(8.0, abs=1e-3) and seen["trim"].free == ("tail_pitch",)
+    turning = tmp_path / "turning.json"  # the file's case agrees: no turn rate asked for (the file fixes it)
+    turning.write_text(json.dumps({"case": "turn"}))
+    args = build_parser().parse_args(["modes", "--dof", "6", "--case", "turn", "--trim", str(turning), "--out",
+                                      str(tmp_path / "o")])
+    check_args(args)
+    assert args.case == "turn"
+    args = build_parser().parse_args(["modes", "--out", str(tmp_path / "o")])
+    check_args(args)
+    assert args.case == "paper"
+
+
 def test_levelup_starts_from_the_trim_file(trim_file, tmp_path, monkeypatch, cold_trims):
     seen = {}
 
@@ -162,6 +208,51 @@ def test_stabilize_starts_from_the_trim_file_with_its_gust_and_weights(trim_file
     assert np.allclose(seen["trim"].p, d["p"]) and seen["trim"].tail_pitch == pytest.approx(d["tail_pitch_rad"])
 
 
+def _stand_in_replay(model, trim, **kw):
+    """A replay that flies nothing: the level-up's start altitude, held."""
+    alt = float(model.altitude_of(trim.x0))
+    return SimpleNamespace(altitude=[alt, alt], cost=0.0, to_json=lambda: {"stand_in": True})
+
+
+@pytest.mark.parametrize("plan_fails", [False, True])
+def test_levelup_prints_the_trims_notes_whether_or_not_the_plan_fails(plan_fails, level_trim_file, tmp_path,
+                                                                     monkeypatch, capsys):
+    def plan(model, trim, **kw):
+        if plan_fails:
+            raise PlanError("altitude change", "Infeasible_Problem_Detected", 3, {"terminal": 1.0})
+        return SimpleNamespace(verification={"final_altitude_m": kw["target_altitude"]}, cost=1.0, info={},
+                               record=SimpleNamespace(iterations=3, solve_time_s=0.1), to_json=lambda: {})
+
+    monkeypatch.setattr(cli_trims, "replay", _stand_in_replay)
+    monkeypatch.setattr(cli_trims, "plan_altitude_change", plan)
+    monkeypatch.setattr(cli_trims, "plot_levelup", lambda *a, **kw: plt.figure())
+    assert main(["levelup", "--out", str(tmp_path), "--trim", str(level_trim_file)]) == (2 if plan_fails else 0)
+    cap = capsys.readouterr()
+    notes = [line for line in cap.out.splitlines() if line.startswith("  note: ")]
+    assert any("frequency 8 Hz in the vehicle file" in n for n in notes) and any("stalled" in n for n in notes)
+    assert ("NOT verified" in cap.out) == plan_fails and ("Infeasible_Problem_Detected" in cap.err) == plan_fails
+
+
+def test_stabilize_names_the_trim_it_starts_from_and_records_its_case(level_trim_file, tmp_path, monkeypatch,
+                                                                        capsys):
+    monkeypatch.setattr(stages_control, "_plan", lambda ctx, trim: (None, None, "not planned in this test"))
+    assert main(["stabilize", "--out", str(tmp_path), "--trim", str(level_trim_file)]) == 2  # no plan, no tracking
+    out = capsys.readouterr().out
+    assert f"periodic LQR on the level trim at 10 m/s of {level_trim_file} (verified)" in out
+    assert "paper trim" not in out
+    d = json.loads((tmp_path / "stabilize.json").read_text())
+    assert d["trim_case"] == "level" and d["trim_file"] == str(level_trim_file)
+    assert {"gust", "targets", "weights", "max_abs_closed_loop_multiplier"} <= set(d)  # the keys it had are kept
+
+
+def test_the_default_stabilize_speaks_of_the_paper_trim(tmp_path):
+    ctx = StudyContext(load_scenario(), tmp_path)
+    trim = SimpleNamespace(means={"airspeed": 8.0000003})
+    assert ctx.start_trim_words(trim) == ("paper", "the paper trim at 8 m/s")
+    ctx.start_trim, ctx.start_trim_case, ctx.start_trim_file = trim, "level", "trim_level.json"
+    assert ctx.start_trim_words(trim) == ("level", "the level trim at 8 m/s of trim_level.json")
+
+
 def test_turn_starts_from_a_six_dof_trim_file(tmp_path, monkeypatch, cold_trims):
     assert main(["trim", "--dof", "6", "--out", str(tmp_path / "t")]) == 0
     n = len(cold_trims)
@@ -176,6 +267,44 @@ def test_turn_starts_from_a_six_dof_trim_file(tmp_path, monkeypatch, cold_trims)
         main(["turn", "--heading-change-deg", "90", "--out", str(tmp_path / "o"), "--trim",
               str(tmp_path / "t" / "trim_paper_6dof.json")])
     assert len(cold_trims) == n and seen["trim"].success
+
+
+def test_a_turn_that_misses_the_tracking_target_says_so_in_its_summary(tmp_path, monkeypatch, capsys):
+    """The plan and its checks passed, the tracking missed the study's target (a heavier vehicle's turn): the summary's
+    first line says both, with the target and the measured value, and the error line the same (exit 2)."""
+    plan = SimpleNamespace(success=True, beats=48, duration=6.0, flight=None, to_json=lambda: {"stand_in": True},
+                           record=SolveRecord(converged=True, status="solved", method="SQP", iterations=5,
+                                              checks=(Check(name="reflight", value=1e-4, tolerance=1e-2),)),
+                           verification={"heading_change_deg": 90.0, "altitude_error_m": 1e-3, "max_bank_rad": 0.5,
+                                         "max_altitude_deviation_m": 0.1})
+    flight = {"heading_error_deg": 1.0, "altitude_error_m": 0.1}
+    case = {"name": "mass +10 %", "mass_factor": 1.1, "mass_centre_shift_m": 0.0, "improvement": 1 / 0.28,
+            "open_loop": flight, "closed_loop": flight}
+    tracking = HeadingTracking(cases=[case], info={"hold_s": 4.0, "min_improvement": 5.0}, record=SolveRecord(
+        converged=True, status="tracked", checks=(Check(name="improvement", value=0.28, tolerance=0.2),
+                                                  Check(name="servo_rate", value=0.5, tolerance=1.0))))
+    monkeypatch.setattr(stages_heading, "servo_trim", lambda ctx: (None, None))
+    monkeypatch.setattr(stages_heading, "plan_heading_change", lambda *a, **kw: plan)
+    monkeypatch.setattr(stages_heading, "heading_tracking_law", lambda *a: None)
+    monkeypatch.setattr(stages_heading, "track_heading_plan", lambda *a, **kw: tracking)
+    monkeypatch.setattr(stages_heading, "build_model", lambda *a, **kw: None)
+    monkeypatch.setattr(stages_heading, "with_servos", lambda m: m)
+    assert main(["turn", "--heading-change-deg", "90", "--out", str(tmp_path)]) == 2
+    cap = capsys.readouterr()
+    first = cap.out.splitlines()[0]
+    target = "tracking improvement (open- over closed-loop final error of the worst perturbed case) 3.57x, target " \
+             "at least 5x"
+    assert "the plan converged and its checks passed (reflight" in first and f"study's target was MISSED: {target}" \
+        in first and "servo" not in first
+    assert cap.err.strip() == f"ornithopter-ocp turn: error: the plan is verified, but the study's target was missed: " \
+                              f"{target}"
+    both = dict(tracking.to_json(), record=SolveRecord(converged=True, status="tracked", checks=(
+        Check(name="improvement", value=0.28, tolerance=0.2), Check(name="servo_rate", value=1.5, tolerance=1.0))).to_json())
+    assert stages_heading.missed_targets(both) == [target, "largest servo rate the closed loops ask 1.5 times the "
+                                                           "servo's rate limit, target at most 1 times"]
+    met = dict(both, record=SolveRecord(converged=True, status="tracked", checks=(
+        Check(name="improvement", value=0.1, tolerance=0.2),)).to_json())
+    assert stages_heading.missed_targets(met) == []
 
 
 @pytest.mark.slow

@@ -3,19 +3,22 @@ context of the flags, and the summary-or-JSON output."""
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import sys
+import tomllib
 from dataclasses import replace
 from pathlib import Path
 
-from ..analysis.scenario import load_scenario
+from ..analysis.scenario import default_scenario_path, load_scenario
 from ..core.io import to_jsonable
 from ..study.context import StudyContext
 from ..study.reproduce import check_output_folder
 from ..vehicle.file import load_vehicle
 
-__all__ = ["LIMITS", "MAX_SWEEP_POINTS", "check_number", "check_args", "scenario_of", "context_of", "emit", "override"]
+__all__ = ["LIMITS", "MAX_SWEEP_POINTS", "check_number", "check_args", "scenario_of", "context_of", "emit", "override",
+           "shipped_value", "scenario_default", "DEFAULT_OUT", "GUARDED_OUT_COMMANDS", "default_out"]
 
 #: plausibility limits of command-line numbers: flag -> (low, high, unit); ``--samples`` from 16 per cycle (measured
 #: on the reference wing: 2 samples miss the mean lift by 7 %, 8 by 2.6 %, 16 by 0.03 %)
@@ -44,6 +47,44 @@ LIMITS = {
 RANGE_LIMITS = {"speeds": "speed", "twist_range_deg": "twist_deg", "phase_range_deg": "phase_deg"}
 #: the largest sweep grid (points)
 MAX_SWEEP_POINTS = 1_000_000
+
+
+#: how a help text names the default of ``--speed`` in level flight (followed by its value)
+LEVEL_AIRSPEED = "the scenario's level airspeed"
+
+
+@functools.lru_cache(maxsize=1)
+def _shipped_scenario() -> dict:
+    """The shipped scenario file's tables, as written (file units)."""
+    return tomllib.loads(default_scenario_path().read_text())
+
+
+def shipped_value(section: str, key: str):
+    """A value of the shipped scenario (``problems/paper.toml``) as its file gives it (degrees in ``*_deg`` keys)."""
+    return _shipped_scenario()[section][key]
+
+
+def scenario_default(section: str, key: str, unit: str = "", *, words: str = "scenario") -> str:
+    """``"default: scenario, 8 m/s"``: a help text's default that a scenario gives, with the shipped scenario's value
+    (a range ``[start, stop, count]`` as ``"0 to 40 deg, 41 values"``, a list as ``"30, 45 deg"``).
+
+    Parameters
+    ----------
+    section, key : str
+        The scenario's table and key (``"trim"``, ``"level_airspeed_mps"``).
+    unit : str
+        The value's unit as the flag takes it (``"m/s"``; empty for a count or a name).
+    words : str
+        How the help names the default before its value.
+    """
+    v = shipped_value(section, key)
+    if isinstance(v, list) and (key.endswith("_range_deg") or key == "speeds_mps"):
+        text = f"{v[0]:g} to {v[1]:g}{' ' + unit if unit else ''}, {v[2]:g} values"
+    else:
+        text = ", ".join(f"{x:g}" if isinstance(x, (int, float)) else str(x) for x in (v if isinstance(v, list)
+                                                                                      else [v]))
+        text += f" {unit}" if unit else ""
+    return f"default: {words}, {text}"
 
 
 def _flag(name: str) -> str:
@@ -94,6 +135,7 @@ def check_args(args) -> None:
             flags = ("--from-deg", "--to-deg") if lo_name == "from_deg" else ("--from", "--to")
             raise ValueError(f"{flags[0]} {lo:g} {flags[1]} {hi:g}; expected finite values with {flags[0]} < {flags[1]}")
     _check_trim_file_args(args)
+    _check_case_of_trim(args)
     if getattr(args, "case", None) == "paper" and getattr(args, "speed", None) is not None \
             and getattr(args, "command", "") in ("trim", "modes", "levelup"):
         raise ValueError(f"--speed {args.speed:g} with --case paper; the paper case's airspeed is its outcome: "
@@ -101,6 +143,8 @@ def check_args(args) -> None:
     _check_turn_args(args)
     if getattr(args, "command", "") == "turn" and args.heading_change_deg == 0:
         raise ValueError("--heading-change-deg = 0; expected a change with 0 < |H| <= 180 deg (right turn +)")
+    if getattr(args, "command", "") in GUARDED_OUT_COMMANDS and args.out is None:
+        args.out = default_out()
     if getattr(args, "out", None) is not None:
         check_output_folder(args.out)
     if getattr(args, "write", None) is not None:
@@ -111,7 +155,7 @@ def _check_turn_args(args) -> None:
     """``--case turn`` needs six degrees of freedom and, for a trim, the turn rate; the turn rate needs the case."""
     command, case = getattr(args, "command", ""), getattr(args, "case", None)
     rate = getattr(args, "turn_rate_deg_s", None)
-    if case == "turn" and command in ("trim", "modes"):
+    if case == "turn" and command in ("trim", "modes") and getattr(args, "trim", None) is None:  # else the file's
         if getattr(args, "dof", 3) != 6:
             raise ValueError(f"--case turn needs the six-degree-of-freedom model; expected --dof 6 (got --dof "
                              f"{getattr(args, 'dof', 3)})")
@@ -131,6 +175,62 @@ def _check_trim_file_args(args) -> None:
     if given:
         raise ValueError(f"--trim {args.trim} with {', '.join(_flag(f) for f in given)}; the trim file fixes the trim "
                          "(its case, speed and altitude): give one or the other")
+
+
+#: the output folder of the commands that may be run without ``--out`` (relative to the working folder)
+DEFAULT_OUT = "results"
+#: the commands whose ``--out`` may be left out (a default kept for the scripts that rely on it)
+GUARDED_OUT_COMMANDS = ("track", "turn")
+
+
+def _study_results(folder: Path) -> str | None:
+    """Why ``folder`` is a study's results folder, which a command's files would overwrite (None: it is not)."""
+    if (folder / "manifest.json").is_file():
+        return "holds a study's results (the manifest.json of 'reproduce')"
+    repo = Path(__file__).resolve().parents[2]  # the source checkout this package runs from, if it is one
+    if (repo / ".git").exists() and folder.resolve() == (repo / DEFAULT_OUT).resolve():
+        return "is the repository's tracked results folder"
+    return None
+
+
+def default_out() -> Path:
+    """The output folder of a command without ``--out`` (``track``, ``turn``): ``./results``, unless that folder is a
+    study's results (the tracked ``results/`` of the repository, or any folder with the manifest of ``reproduce``),
+    which the command's files would overwrite: then ``--out`` is required (ValueError saying so)."""
+    out = Path(DEFAULT_OUT)
+    why = _study_results(out)
+    if why is not None:
+        raise ValueError(f"--out not given, and its default {out.absolute()} {why}; expected --out DIR for this "
+                         f"command's files (--out {DEFAULT_OUT} to write there anyway)")
+    return out
+
+
+#: commands whose ``--case`` defaults to None: the paper case without ``--trim``, the trim file's case with it
+CASE_OF_TRIM_COMMANDS = ("modes", "levelup")
+
+
+def _trim_file_case(path) -> str | None:
+    """The ``case`` a trim file names (None: unreadable or none; reading it as a trim refuses it later, saying why)."""
+    try:
+        d = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return d.get("case") if isinstance(d, dict) and isinstance(d.get("case"), str) else None
+
+
+def _check_case_of_trim(args) -> None:
+    """``--case`` of a command that also takes ``--trim FILE``: without the file, the paper case when not given; with
+    it, the file's case, and a ``--case`` that disagrees with the file is refused naming both."""
+    if getattr(args, "command", "") not in CASE_OF_TRIM_COMMANDS:
+        return
+    if getattr(args, "trim", None) is None:
+        if args.case is None:
+            args.case = "paper"
+        return
+    theirs = None if args.case is None else _trim_file_case(args.trim)
+    if theirs is not None and theirs != args.case:
+        raise ValueError(f"--trim {args.trim} with --case {args.case}; the trim file is a trim of --case {theirs} and "
+                         "fixes the trim (its case, speed and altitude): give one or the other")
 
 
 def scenario_of(args):

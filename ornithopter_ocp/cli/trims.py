@@ -20,7 +20,7 @@ from ..study.reproduce import reproduce
 from ..study.stages_branches import branch_stage
 from ..study.stages_control import stabilize_stage
 from ..study.servo_trims import with_servo_trim
-from ..study.stages_heading import heading_stage
+from ..study.stages_heading import heading_stage, missed_targets
 from ..study.stages_lateral import stabilize_6dof_stage
 from ..study.stages_modes import compare_with_paper
 from ..study.stages_trim import CALIBRATION, TRIM_CURVE, level_trim, paper_trim, trim_line
@@ -66,7 +66,7 @@ def given_trim(args, ctx, *, dof: int | None = None):
     if d.get("case") == "turn" and args.command != "modes":
         raise ValueError(f"--trim {args.trim} is a turning trim; {args.command} starts from straight flight (a trim "
                          "of --case paper or level)")
-    ctx.start_trim = trim
+    ctx.start_trim, ctx.start_trim_case, ctx.start_trim_file = trim, d.get("case"), str(args.trim)
     return trim, d
 
 
@@ -225,7 +225,8 @@ def _cmd_levelup(args) -> int:
     ctx.write_json("levelup.json", data)
     ctx.save_figure(plot_levelup(rp, op, target_altitude=target, period=trim.period_s), "levelup.png")
     if failure:
-        emit(args, f"level-up: replay ends at {rp.altitude[-1]:.2f} m; optimal NOT verified", data)
+        emit(args, "\n".join([f"level-up ({case} trim) -> {args.out}: replay ends at {rp.altitude[-1]:.2f} m; optimal "
+                              "NOT verified"] + note_lines(trim.notes)), data)
         print(f"ornithopter-ocp levelup: error: {failure}", file=sys.stderr)
         return 2
     v = op.verification
@@ -277,6 +278,10 @@ def _branch_range(args, param: str, unit: str) -> tuple:
     if unit == "rad":
         return (None if args.from_deg is None else math.radians(args.from_deg),
                 None if args.to_deg is None else math.radians(args.to_deg))
+    missing = [f for f, v in (("--from", args.from_value), ("--to", args.to_value)) if v is None]
+    if missing:  # the scenario's range is in degrees: not a range of this parameter
+        raise ValueError(f"--parameter {param} (in {unit}) without {' and '.join(missing)}; expected --from and --to "
+                         f"[{unit}] (the scenario's range, [branches] from_deg and to_deg, is an angle's)")
     return args.from_value, args.to_value
 
 
@@ -323,8 +328,10 @@ def _cmd_turn(args) -> int:
                          "conditions)") from None
     emit(args, "\n".join([res.summary] + note_lines(getattr(ctx.start_trim, "notes", ()))), res.data)
     if res.exit_code:
-        if res.value.success:  # the plan is verified: the tracking missed
-            why = "the tracking missed: " + res.data.get("tracking", {}).get("message", "")
+        if res.value.success:  # the plan is verified: the tracking missed the study's target
+            tracking = res.data.get("tracking", {})
+            why = "the plan is verified, but the study's target was missed: " + (
+                "; ".join(missed_targets(tracking)) if "record" in tracking else tracking.get("message", ""))
         else:
             why = res.value.record.describe() + f". {res.value.info.get('advice', '')}"
         print("ornithopter-ocp turn: error: " + why, file=sys.stderr)
