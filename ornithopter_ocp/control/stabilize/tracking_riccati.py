@@ -45,6 +45,8 @@ class TrackingRiccati:
         The weights.
     integral : str or None
         The integrated state.
+    A, B : ndarray (L, n, n), (L, n, 1)
+        The linearisation of the cost's states at ``t`` (``d/dt dx = A dx + B du``; SI, per rad).
 
     Examples
     --------
@@ -73,6 +75,8 @@ class TrackingRiccati:
     Q: np.ndarray
     R: np.ndarray
     integral: str | None
+    A: np.ndarray | None = None
+    B: np.ndarray | None = None
 
 
 def check_schedule(schedule, period: float) -> float:
@@ -189,4 +193,4 @@ def tracking_riccati(model, trim, schedule, terminal, *, weights, steps_per_peri
         P[2 * k + 1] = 0.5 * (P[2 * k] + Pe)
     K = -(Ri @ np.swapaxes(B, -1, -2) @ P)[:, 0, :]
     return TrackingRiccati(t=th, X=X, tail_pitch=dl, names=names, rows=tuple(rows), P=P, K=K, Q=Q, R=R,
-                           integral=integral)
+                           integral=integral, A=A, B=B)
