@@ -5,7 +5,8 @@ Unknowns, stage by stage: ``w = (x_0, u_0, x_1, u_1, ..., x_N)``. Constraints, s
 order): the linearised dynamics ``x_{k+1} - A_k x_k - B_k u_k = c_k``, then the stage's general constraint
 ``-e_max <= u_k - s_k <= e_max`` (``s`` the servo deflection: the rate the servo is asked for, ``(u - s) / tau``,
 stays within its rate limit); bounds: ``x_0`` fixed at the measured state, ``u_k`` within the servo's travel.
-Cost: ``sum_k dt [(x_k - r_k)' W (x_k - r_k) + R (u_k - v_k)^2] + (x_N - r_N)' P_N (x_N - r_N)``.
+Cost: ``sum_k dt [(x_k - r_k)' W (x_k - r_k) + R (u_k - v_k)^2] + (x_N - r_N)' P_N (x_N - r_N)``, with optionally a
+linear term ``q_N' (x_N - r_N)`` at the end.
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ class HorizonQp:
                 lookup[(row[k], j)] = k
         return np.array([lookup[(r, c)] for r, c in zip(rows, cols)])
 
-    def solve(self, *, x0, A, B, c, W, R, PN, r, v, dt, u_bounds, e_max, rate_weight: float = 0.0):
+    def solve(self, *, x0, A, B, c, W, R, PN, r, v, dt, u_bounds, e_max, rate_weight: float = 0.0, qN=None):
         """Solve the QP; returns the states (N + 1, nx) and commands (N,) of the solution.
 
         Parameters
@@ -122,6 +123,8 @@ class HorizonQp:
             Largest ``|u - servo|`` [rad] (the servo's rate limit times its time constant).
         rate_weight : float
             Weight of ``(u - servo)^2`` per second [1 / (rad^2 s)] (the rate asked of the servo; 0: none).
+        qN : array_like (nx,), optional
+            A linear term ``qN' (x_N - r_N)`` of the terminal cost [1 / SI unit] (the cost-to-go of a disturbance).
 
         Raises
         ------
@@ -134,6 +137,8 @@ class HorizonQp:
         off = v - r[:-1, self.servo_row]  # the reference's own command - deflection
         a_vals = self._a_values(A, B)
         h_vals, g = self._cost(W, R, PN, dt, rate_weight, off)
+        if qN is not None:
+            g[self._xi[self.N]:] += np.asarray(qN, float)
         lba, uba, lbx, ubx = self._bounds(c, off, e_max, np.asarray(x0, float) - r[0], u_bounds, v)
         ui = self._xi[:self.N] + self.nx
         sol = self.solver(h=ca.DM(self.sp_h, h_vals), g=g, a=ca.DM(self.sp_a, a_vals), lba=lba, uba=uba, lbx=lbx,
