@@ -17,7 +17,8 @@ __all__ = ["add_track_command", "TRACK_HANDLERS"]
 _MPC = MpcSettings()
 #: the settings' fields and their flags
 _FLAGS = {"updates_per_beat": "--updates-per-beat", "horizon_beats": "--horizon-beats", "substeps": "--substeps",
-          "iterations": "--sqp-iterations", "max_commanded_rate": "--max-commanded-rate", "jacobians": "--jacobians"}
+          "iterations": "--sqp-iterations", "max_commanded_rate": "--max-commanded-rate", "jacobians": "--jacobians",
+          "disturbance_window": "--disturbance-window", "disturbance_gain": "--disturbance-gain"}
 
 
 def add_track_command(sub, fmt, common, trim_file) -> None:
@@ -48,6 +49,11 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
     tr.add_argument("--max-commanded-rate", type=float, default=_MPC.max_commanded_rate,
                     help="mpc: a cost on the rate asked of the tail servo, |u - s| / tau, with this Bryson deviation "
                          "[rad/s] (default: none, the tracking LQR's cost alone; the rate limit is a constraint)")
+    tr.add_argument("--disturbance-window", type=int, default=_MPC.disturbance_window,
+                    help="mpc: wingbeats of the running median of its prediction errors that estimates the model "
+                         "error (offset-free: the estimate in the prediction and the cost-to-go); 0: no estimate")
+    tr.add_argument("--disturbance-gain", type=float, default=_MPC.disturbance_gain,
+                    help="mpc: gain per wingbeat, in (0, 1], of the filter after the median")
 
 
 def _cmd_track(args) -> int:
@@ -55,7 +61,9 @@ def _cmd_track(args) -> int:
     try:  # before the trim; the error names the flag
         settings = MpcSettings(updates_per_beat=args.updates_per_beat, horizon_beats=args.horizon_beats,
                                substeps=args.substeps, iterations=args.sqp_iterations,
-                               max_commanded_rate=args.max_commanded_rate, jacobians=args.jacobians)
+                               max_commanded_rate=args.max_commanded_rate, jacobians=args.jacobians,
+                               disturbance_window=args.disturbance_window or None,
+                               disturbance_gain=args.disturbance_gain)
     except ValueError as exc:
         msg = str(exc)
         for field, flag in _FLAGS.items():

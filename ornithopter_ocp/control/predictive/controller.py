@@ -13,6 +13,11 @@ horizon (:mod:`~ornithopter_ocp.control.stabilize.tracking_riccati`); where no c
 is that LQR held over each update, to first order in the update interval. What it adds are the constraints, which
 the LQR can only clip: the tail's band within the servo's travel, and the servo's rate ``|u - s| / tau <=
 rate_limit`` (the servo's own model, :mod:`~ornithopter_ocp.vehicle.servo`), and the nonlinear prediction.
+
+Offset-free (the default, ``disturbance_window``): the controller's own one-step prediction error, estimated phase
+by phase of the wingbeat, is added to the prediction as a persistent disturbance, and its cost-to-go beyond the
+horizon to the terminal cost (:mod:`~ornithopter_ocp.control.predictive.offset`): under a model error the
+controller anticipates the error instead of waiting for the altitude's integral to build up against it.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .offset import DisturbanceEstimate, disturbance_gains
 from .prediction import horizon_function, interval_function, interval_value_function
 from .qp import HorizonQp, QpFailure
 
@@ -55,6 +61,14 @@ class MpcSettings:
         at the iterate, so a fixed point of the iterations satisfies the nonlinear model's dynamics, its optimality
         that of the plan's linearisation: a multi-level iteration with frozen sensitivities), or at the iterate
         (the full Gauss-Newton step).
+    disturbance_window : int or None
+        Wingbeats of the running median of the prediction errors, phase by phase, that estimates the model error
+        (the offset-free controller; a transient shorter than half the window, such as a gust, is left to the
+        feedback). Default 16 (2 s on the Cybird-P1). None: no estimate (the tracking LQR's cost and the nominal
+        model alone, whose altitude's integral removes an offset over tens of seconds).
+    disturbance_gain : float
+        Gain per wingbeat, in (0, 1], of the first-order filter after the median (its time constant about
+        ``1 / gain`` wingbeats). Default 0.3.
 
     Examples
     --------
@@ -69,10 +83,18 @@ class MpcSettings:
     iterations: int = 1
     max_commanded_rate: float | None = None
     jacobians: str = "plan"
+    disturbance_window: int | None = 16
+    disturbance_gain: float = 0.3
 
     def __post_init__(self) -> None:
         if self.jacobians not in JACOBIANS:
             raise ValueError(f"MpcSettings.jacobians = {self.jacobians!r}; expected one of {list(JACOBIANS)}")
+        g = self.disturbance_gain
+        if isinstance(g, bool) or not isinstance(g, (int, float)) or not math.isfinite(g) or not 0 < g <= 1:
+            raise ValueError(f"MpcSettings.disturbance_gain = {g!r}; expected a gain in (0, 1] per wingbeat")
+        w = self.disturbance_window
+        if w is not None and (isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < 1):
+            raise ValueError(f"MpcSettings.disturbance_window = {w!r}; expected an integer >= 1 [wingbeats] or None")
         r = self.max_commanded_rate
         if r is not None and (isinstance(r, bool) or not isinstance(r, (int, float)) or not math.isfinite(r) or r <= 0):
             raise ValueError(f"MpcSettings.max_commanded_rate = {r!r}; expected a rate > 0 [rad/s] or None")
@@ -91,9 +113,12 @@ class MpcSettings:
         return {"updates_per_beat": self.updates_per_beat, "horizon_beats": self.horizon_beats,
                 "intervals": self.intervals, "substeps": self.substeps, "sqp_iterations_per_update": self.iterations,
                 "max_commanded_rate_rad_s": self.max_commanded_rate, "jacobians": self.jacobians,
+                "disturbance_window_beats": self.disturbance_window, "disturbance_gain_per_beat": self.disturbance_gain,
                 "method": ("real-time iteration: one Gauss-Newton SQP step per update" if self.iterations == 1 else
                            f"{self.iterations} Gauss-Newton SQP steps per update") +
-                ", structured QP by HPIPM, linearised about the shifted solution"}
+                ", structured QP by HPIPM, linearised about the shifted solution" +
+                ("" if self.disturbance_window is None else
+                 "; offset-free: the prediction error estimated per phase, in the prediction and the cost-to-go")}
 
 
 def plan_jacobians(model, p, riccati, settings: MpcSettings):
@@ -161,6 +186,9 @@ class PredictiveController:
         The band the command stays in [rad] (within the servo's travel; default the travel).
     jacobians : tuple of ndarray, optional
         :func:`plan_jacobians` of the same reference and settings (computed at the first update when absent).
+    gains : ndarray, optional
+        :func:`~ornithopter_ocp.control.predictive.offset.disturbance_gains` of the same reference and settings
+        (computed at the first update when absent; unused without a disturbance estimate).
 
     Examples
     --------
@@ -174,7 +202,8 @@ class PredictiveController:
     >>> u = ctrl.update(0, setup.start_state())            # the first tail command [rad]
     """
 
-    def __init__(self, model, p, riccati, servo, settings: MpcSettings, tail_range=None, jacobians=None) -> None:
+    def __init__(self, model, p, riccati, servo, settings: MpcSettings, tail_range=None, jacobians=None,
+                 gains=None) -> None:
         d = model.description
         if "tail_pitch_servo" not in d.state_names:
             raise ValueError("model has no tail servo state; expected with_servos(model) (the controller commands "
@@ -220,6 +249,15 @@ class PredictiveController:
         self.xbar = self.ubar = None
         self.times: list[float] = []
         self.failures = 0
+        self.estimate = None if settings.disturbance_window is None else DisturbanceEstimate(
+            nx=self.nx, phases=settings.updates_per_beat, window=settings.disturbance_window,
+            gain=settings.disturbance_gain)
+        self.predict = interval_value_function(model, dt=self.dt, substeps=settings.substeps, intervals=1)
+        n = len(riccati.names)
+        if gains is not None and np.shape(gains) != (self.last_nodes + 1, settings.updates_per_beat, n, n):
+            raise ValueError(f"gains of shape {np.shape(gains)}; expected disturbance_gains of this reference and "
+                             f"settings ({(self.last_nodes + 1, settings.updates_per_beat, n, n)})")
+        self._gains, self._last = gains, None
 
     def _refs(self, k: int):
         """Reference states (N + 1, nx), commands (N,), terminal weight and z_ref (2, N) from update k."""
@@ -251,6 +289,24 @@ class PredictiveController:
         return (np.asarray(xn, float).T, np.asarray(A, float).reshape(self.nx, N, self.nx).transpose(1, 0, 2),
                 np.asarray(B, float).T[:, :, None])
 
+    def disturbance_gains(self) -> np.ndarray:
+        """The disturbance's cost-to-go gains along the reference (computed once per controller unless given)."""
+        if self._gains is None:
+            self._gains = disturbance_gains(self.ric, phases=self.s.updates_per_beat, stride=self.stride, dt=self.dt)
+        return self._gains
+
+    def _disturbance(self, k: int, x):
+        """The estimate over the horizon (N, nx) and the terminal cost's linear term (nx,) at update ``k``, the
+        last interval's prediction error taken in first (``x`` measured)."""
+        N = self.s.intervals
+        if self.estimate is None:
+            return np.zeros((N, self.nx)), None
+        if self._last is not None:
+            xp, up, zp = self._last
+            self.estimate.add(k - 1, x - np.asarray(self.predict(xp, up, (k - 1) * self.dt, zp, self.p), float).ravel())
+        s_N = np.einsum("inm,im->n", self.disturbance_gains()[k + N], self.estimate.d @ self.S.T)  # the cost's states
+        return self.estimate.horizon(k, N), 2.0 * self.S.T @ s_N
+
     def start(self, x0, k: int = 0) -> None:
         """Initialise the trajectory guess at the reference from update ``k``, its start at ``x0``.
 
@@ -264,6 +320,9 @@ class PredictiveController:
         r, v, _, _ = self._refs(k)
         self.xbar, self.ubar = r.copy(), v.copy()
         self.xbar[0] = np.asarray(x0, float)
+        self._last = None
+        if self.estimate is not None:
+            self.estimate.reset()
 
     def update(self, k: int, x) -> float:
         """The command to hold over update ``k`` (from t = k dt) given the measured state ``x``.
@@ -293,13 +352,14 @@ class PredictiveController:
         r, v, PN, zr = self._refs(k)
         N = self.s.intervals
         t0 = (k + np.arange(N)) * self.dt
+        dh, qN = self._disturbance(k, x)
         for _ in range(self.s.iterations):
             xn, A, B = self._linearised(k, t0, zr)
-            c = xn - np.einsum("kij,kj->ki", A, self.xbar[:-1]) - B[:, :, 0] * self.ubar[:, None]
+            c = xn - np.einsum("kij,kj->ki", A, self.xbar[:-1]) - B[:, :, 0] * self.ubar[:, None] + dh
             try:
                 X, U = self.qp.solve(x0=x, A=A, B=B, c=c, W=np.broadcast_to(self.W, (N,) + self.W.shape), R=self.R,
                                      PN=PN, r=r, v=v, dt=self.dt, u_bounds=self.u_bounds,
-                                     e_max=self.servo.linear_error, rate_weight=self.rate_weight)
+                                     e_max=self.servo.linear_error, rate_weight=self.rate_weight, qN=qN)
             except QpFailure:
                 self.failures += 1  # keep the shifted plan: its first command is still admissible
                 break
@@ -309,6 +369,7 @@ class PredictiveController:
         u0 = float(np.clip(self.ubar[0], max(self.u_bounds[0], s - e), min(self.u_bounds[1], s + e)))
         self.xbar = np.vstack([self.xbar[1:], self.xbar[-1:]])  # shifted: the next update's guess
         self.ubar = np.append(self.ubar[1:], self.ubar[-1])
+        self._last = (x.copy(), u0, zr[:, 0])
         self.times.append(time.perf_counter() - tic)
         return u0
 

@@ -83,14 +83,19 @@ class PredictiveSetup:
     cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def controller(self) -> PredictiveController:
-        """A fresh predictive controller on the nominal model (the plan's Jacobians computed once per setup)."""
-        jac = None
+        """A fresh predictive controller on the nominal model (the plan's Jacobians and the disturbance's
+        cost-to-go gains computed once per setup)."""
+        jac = gains = None
         if self.settings.jacobians == "plan":
             if "plan_jacobians" not in self.cache:
                 self.cache["plan_jacobians"] = plan_jacobians(self.model, self.trim.p, self.riccati, self.settings)
             jac = self.cache["plan_jacobians"]
-        return PredictiveController(self.model, self.trim.p, self.riccati, self.servo, self.settings,
-                                    tail_range=(self.terminal.tail_lower, self.terminal.tail_upper), jacobians=jac)
+        ctrl = PredictiveController(self.model, self.trim.p, self.riccati, self.servo, self.settings,
+                                    tail_range=(self.terminal.tail_lower, self.terminal.tail_upper), jacobians=jac,
+                                    gains=self.cache.get("disturbance_gains"))
+        if ctrl.estimate is not None and "disturbance_gains" not in self.cache:
+            self.cache["disturbance_gains"] = ctrl.disturbance_gains()
+        return ctrl
 
     def start_state(self) -> np.ndarray:
         """The trim's start with the altitude error's integral (zero) appended."""
