@@ -11,12 +11,15 @@ Printed, with MET / MISSED (the issue's targets):
   (one wingbeat), 95th percentile < 0.25 s; with the LQR's (a table lookup per update) beside it;
 * per case, the final altitude error no worse than the LQR's (to the plan's own re-flight accuracy, 1 mm);
 * the largest tail rate commanded, ``|u - s| / tau``, within the servo's rate limit;
+* on every case, the predictive controller without its disturbance estimate (``disturbance_window=None``: the
+  tracking LQR's cost on the nominal model alone, the controller before it was offset-free);
 * on the two hardest cases (mass +10 %, mass centre +5 mm), the variants: three SQP steps per update (what the
   extra iterations buy), and the Jacobians taken at each iterate instead of along the plan (the full Gauss-Newton
   real-time iteration).
 
-Run: ``python benchmarks/bench_mpc.py [--duration 20] [--target 14.7]`` (about 10 min on 2 cores); writes
-``benchmarks/results/bench_mpc.json``.
+Run: ``python benchmarks/bench_mpc.py [--duration 20] [--target 14.7]`` (about 12 min on 2 cores); writes
+``benchmarks/results/bench_mpc.json``. While iterating, ``--cases NAME ...`` flies only those cases (and the
+variants only on the hard ones among them) and writes ``bench_mpc_cases.json`` instead.
 """
 
 from __future__ import annotations
@@ -49,6 +52,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0, help="plan length [s]")
     ap.add_argument("--target", type=float, default=14.7, help="final altitude [m]")
+    names = [c.name for c in default_cases(0.10, 0.005, Gust(1.0, 0.5, 1.0))]
+    ap.add_argument("--cases", nargs="+", choices=names, default=None, metavar="NAME",
+                    help="fly only these cases (their names as printed, quoted: "
+                    f"{', '.join(n.replace('%', '%%') for n in names)}); the results go to bench_mpc_cases.json")
     args = ap.parse_args()
     m = header("bench_mpc")
     scen = load_scenario()
@@ -57,16 +64,25 @@ def main() -> int:
     setup, t_setup = timed(lambda: predictive_setup(model, trim, target_altitude=args.target, duration=args.duration))
     print(f"setup (servo trim, plan, periodic LQR, Riccati along the plan): {t_setup:.1f} s; {setup.settings}")
     cases = default_cases(0.10, 0.005, Gust(1.0, 0.5, 1.0))
+    hard = (cases[1], cases[3])
+    if args.cases is not None:
+        cases = tuple(c for c in cases if c.name in args.cases)
+        hard = tuple(c for c in hard if c.name in args.cases)
     lqr, t_lqr = timed(lambda: track_controller(setup, "lqr", cases=cases))
     mpc, t_mpc = timed(lambda: track_controller(setup, "mpc", cases=cases))
     rows_l, rows_m = _table("time-varying LQR", lqr), _table("predictive (RTI)", mpc)
     print(f"wall: LQR flights {t_lqr:.1f} s, predictive flights {t_mpc:.1f} s")
     variants = {}
-    for key, label, s in (("mpc_3_sqp_steps", "3 SQP steps per update", MpcSettings(iterations=3)),
-                          ("mpc_jacobians_at_iterate", "Jacobians at the iterate", MpcSettings(jacobians="iterate"))):
+    for key, label, s, on in (
+            ("mpc_without_disturbance_estimate", "without the disturbance estimate", MpcSettings(disturbance_window=None),
+             cases),
+            ("mpc_3_sqp_steps", "3 SQP steps per update", MpcSettings(iterations=3), hard),
+            ("mpc_jacobians_at_iterate", "Jacobians at the iterate", MpcSettings(jacobians="iterate"), hard)):
+        if not on:
+            continue
         vs = predictive_setup(model, trim, target_altitude=args.target, duration=args.duration,
                               schedule=setup.schedule, settings=s)
-        variants[key] = track_controller(vs, "mpc", cases=(cases[1], cases[3]))
+        variants[key] = track_controller(vs, "mpc", cases=on)
         _table(f"predictive ({label})", variants[key])
     st = mpc.solve_time_s
     targets = [target_line("predictive update time, median", st["median"], 0.125, " s"),
@@ -77,7 +93,7 @@ def main() -> int:
                                    " m", rel="<="))
     targets.append(target_line("largest commanded tail rate / servo limit", max(r["max_tail_rate_rad_s"] for r in rows_m)
                                / mpc.rate_limit, 1.0, "", rel="<="))
-    write_results("bench_mpc", {"machine": m, "duration_s": setup.duration, "target_altitude_m": args.target,
+    write_results("bench_mpc" if args.cases is None else "bench_mpc_cases", {"machine": m, "duration_s": setup.duration, "target_altitude_m": args.target,
                                 "setup_s": t_setup, "settings": setup.settings.to_json(),
                                 "lqr": {**lqr.to_json(), "wall_s": t_lqr}, "mpc": {**mpc.to_json(), "wall_s": t_mpc},
                                 **{k: v.to_json() for k, v in variants.items()}, "targets": targets,
