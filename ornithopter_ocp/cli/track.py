@@ -53,7 +53,7 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
                     help="mpc: wingbeats of the running median of its prediction errors that estimates the model "
                          "error (offset-free: the estimate in the prediction and the cost-to-go); 0: no estimate")
     tr.add_argument("--disturbance-gain", type=float, default=_MPC.disturbance_gain,
-                    help="mpc: gain per wingbeat, in (0, 1], of the filter after the median")
+                    help="mpc: the gain of the filter after the median, in (0, 1] [per wingbeat]")
 
 
 def _cmd_track(args) -> int:

@@ -85,7 +85,7 @@ class PredictiveSetup:
     def controller(self) -> PredictiveController:
         """A fresh predictive controller on the nominal model (the plan's Jacobians and the disturbance's
         cost-to-go gains computed once per setup)."""
-        jac = gains = None
+        jac = None
         if self.settings.jacobians == "plan":
             if "plan_jacobians" not in self.cache:
                 self.cache["plan_jacobians"] = plan_jacobians(self.model, self.trim.p, self.riccati, self.settings)
