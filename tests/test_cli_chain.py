@@ -228,6 +228,8 @@ def test_track_starts_from_the_trim_file_and_refuses_bad_settings(trim_file, tmp
     assert "--updates-per-beat 5; expected a divisor of 64" in capsys.readouterr().err
     assert main(["track", "--out", str(tmp_path), "--sqp-iterations", "0"]) == 2
     assert "--sqp-iterations = 0; expected an integer >= 1" in capsys.readouterr().err
+    assert main(["track", "--out", str(tmp_path), "--disturbance-gain", "2"]) == 2
+    assert "--disturbance-gain = 2.0; expected a gain in (0, 1]" in capsys.readouterr().err
 
 
 @pytest.mark.slow
