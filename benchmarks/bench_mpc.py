@@ -17,7 +17,7 @@ Printed, with MET / MISSED (the issue's targets):
   extra iterations buy), and the Jacobians taken at each iterate instead of along the plan (the full Gauss-Newton
   real-time iteration).
 
-Run: ``python benchmarks/bench_mpc.py [--duration 20] [--target 14.7]`` (about 12 min on 2 cores); writes
+Run: ``python benchmarks/bench_mpc.py [--duration 20] [--target 14.7]`` (about 15 min on 2 cores at load 5-7); writes
 ``benchmarks/results/bench_mpc.json``. While iterating, ``--cases NAME ...`` flies only those cases (and the
 variants only on the hard ones among them) and writes ``bench_mpc_cases.json`` instead.
 """
