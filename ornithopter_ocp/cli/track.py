@@ -17,7 +17,8 @@ __all__ = ["add_track_command", "TRACK_HANDLERS"]
 _MPC = MpcSettings()
 #: the settings' fields and their flags
 _FLAGS = {"updates_per_beat": "--updates-per-beat", "horizon_beats": "--horizon-beats", "substeps": "--substeps",
-          "iterations": "--sqp-iterations", "max_commanded_rate": "--max-commanded-rate", "jacobians": "--jacobians"}
+          "iterations": "--sqp-iterations", "max_commanded_rate": "--max-commanded-rate", "jacobians": "--jacobians",
+          "disturbance_window": "--disturbance-window", "disturbance_gain": "--disturbance-gain"}
 
 
 def add_track_command(sub, fmt, common, trim_file) -> None:
@@ -55,6 +56,13 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
                     help="mpc: a cost on the rate asked of the tail servo, |u - s| / tau, with this Bryson deviation "
                          "[rad/s] (accepted: a finite rate > 0 rad/s; default: none, the tracking LQR's cost alone; "
                          "the rate limit is a constraint)")
+    tr.add_argument("--disturbance-window", type=int, default=_MPC.disturbance_window,
+                    help="mpc: wingbeats of the running median of its prediction errors that estimates the model "
+                         f"error (offset-free: the estimate in the prediction and the cost-to-go); 0: no estimate "
+                         f"(accepted: an integer >= 0; default: {_MPC.disturbance_window} wingbeats)")
+    tr.add_argument("--disturbance-gain", type=float, default=_MPC.disturbance_gain,
+                    help="mpc: the gain of the filter after the median, in (0, 1] [per wingbeat] (default: "
+                         f"{_MPC.disturbance_gain:g} per wingbeat)")
 
 
 def _at_least(field: str) -> str:
@@ -67,7 +75,9 @@ def _cmd_track(args) -> int:
     try:  # before the trim; the error names the flag
         settings = MpcSettings(updates_per_beat=args.updates_per_beat, horizon_beats=args.horizon_beats,
                                substeps=args.substeps, iterations=args.sqp_iterations,
-                               max_commanded_rate=args.max_commanded_rate, jacobians=args.jacobians)
+                               max_commanded_rate=args.max_commanded_rate, jacobians=args.jacobians,
+                               disturbance_window=args.disturbance_window or None,
+                               disturbance_gain=args.disturbance_gain)
     except ValueError as exc:
         msg = str(exc)
         for field, flag in _FLAGS.items():
