@@ -29,7 +29,7 @@ instructions, 5 ms per interval in the virtual machine: some 85 ms per horizon b
 library (the vehicle's ``flow_jac_xu``) is built at -O1 in a temporary folder (``--cache``), whatever the user's
 compile cache holds; the values use the controller's own ``flow`` library.
 
-Three fatrop solvers, each warm-started from its own previous solution shifted by one interval (the controller's
+Four fatrop solvers, each warm-started from its own previous solution shifted by one interval (the controller's
 shift; the start replaced by the measured state; the multipliers are fatrop's own, as CasADi's interface passes
 only the primal guess), all with the barrier started at 1e-5 (the warm start is near the solution; fatrop's default
 start took one iteration more):
@@ -37,7 +37,9 @@ start took one iteration more):
 * converged to fatrop's default tolerance 1e-8: the converged OCP, the reference of the commands;
 * converged to 1e-6 (its commands within about 1e-7 rad of the 1e-8 ones);
 * ``max_iter`` 1: fatrop's counterpart of a real-time iteration. fatrop counts its iterations from 0 and stops after
-  ``max_iter``, so this is two Newton steps (``max_iter`` 0 returns the guess): its fewest.
+  ``max_iter``, so this is two Newton steps (``max_iter`` 0 returns the guess): its fewest;
+* ``max_iter`` 1 with the plan's Jacobians (the controller's frozen sensitivities, as parameters): the RTI's own
+  derivative information, so that fatrop's iteration and HPIPM's QP are compared on equal terms.
 
 Printed: per solver the update time (median, 95th percentile, largest; the scope of the controller's ``update``:
 the arguments, the solve, the shift), fatrop's split (its own linear algebra, the function evaluations, and the time
@@ -83,7 +85,8 @@ FATROP_CONVERGED = {"tolerance": 1e-8, "mu_init": 1e-5, "max_iter": 50, "print_l
 #: the fatrop solvers: label, key, options (the first is the converged reference)
 FATROP = (("fatrop, converged (tolerance 1e-8)", "converged", FATROP_CONVERGED),
           ("fatrop, converged (tolerance 1e-6)", "converged_1e-6", dict(FATROP_CONVERGED, tolerance=1e-6)),
-          ("fatrop, max_iter 1 (two steps)", "max_iter_1", dict(FATROP_CONVERGED, max_iter=1)))
+          ("fatrop, max_iter 1 (two steps)", "max_iter_1", dict(FATROP_CONVERGED, max_iter=1)),
+          ("fatrop, max_iter 1, the plan's Jacobians", "max_iter_1_plan_jacobians", dict(FATROP_CONVERGED, max_iter=1)))
 #: updates (evenly spread over the flight) at which the converged point is checked by one library SQP step
 CHECKS = 8
 
@@ -141,28 +144,36 @@ class FatropHorizon:
         fatrop's options.
     name : str
         The nlpsol's name.
+    plan_jacobians : bool
+        The interval maps' Jacobians along the planned flight (the controller's frozen sensitivities, passed as
+        parameters) instead of at the iterate: the RTI's own derivative information, so that fatrop's iteration is
+        compared with HPIPM's QP on equal terms (its fixed point is then the controller's, not the OCP's).
     """
 
-    def __init__(self, ctrl, jac_model, options: dict, name: str) -> None:
+    def __init__(self, ctrl, jac_model, options: dict, name: str, plan_jacobians: bool = False) -> None:
         s = ctrl.s
         N, n = s.intervals, ctrl.nx
-        self.ctrl, self.N, self.n, self.options = ctrl, N, n, dict(options)
-        sens = interval_function(jac_model, dt=ctrl.dt, substeps=s.substeps)
+        self.ctrl, self.N, self.n, self.options, self.plan = ctrl, N, n, dict(options), bool(plan_jacobians)
         value = interval_value_function(ctrl.model, dt=ctrl.dt, substeps=s.substeps, intervals=1)
         x, u, t0, zr = ca.MX.sym("x", n), ca.MX.sym("u"), ca.MX.sym("t0"), ca.MX.sym("zr", 2)
         p = ca.MX.sym("p", ctrl.p.size)
-        _, A, B = sens(x, u, t0, zr, p)
-        jac = ca.Function("jac_gn_interval", [x, u, t0, zr, p, ca.MX.sym("out_x_next", n)],
-                          [A, B, ca.MX(n, 1), ca.MX(n, 2), ca.MX(n, ctrl.p.size)],
-                          ["x", "u", "t0", "zr", "p", "out_x_next"],
-                          ["jac_x_next_x", "jac_x_next_u", "jac_x_next_t0", "jac_x_next_zr", "jac_x_next_p"],
-                          {"is_diff_in": [False] * 6, "is_diff_out": [False] * 5})
-        F = ca.Function("gn_interval", [x, u, t0, zr, p], [value(x, u, t0, zr, p)], ["x", "u", "t0", "zr", "p"],
-                        ["x_next"], {"custom_jacobian": jac, "jac_penalty": 0})
+        ins, names = [x, u, t0, zr, p], ["x", "u", "t0", "zr", "p"]
+        if self.plan:  # the Jacobians are inputs: the plan's, at this interval
+            ins, names = ins + [ca.MX.sym("a", n, n), ca.MX.sym("b", n)], names + ["a", "b"]
+            A, B = ins[5], ins[6]
+        else:
+            _, A, B = interval_function(jac_model, dt=ctrl.dt, substeps=s.substeps)(x, u, t0, zr, p)
+        blocks = [A, B] + [ca.MX(n, v.numel()) for v in ins[2:]]
+        jac = ca.Function("jac_gn_interval", ins + [ca.MX.sym("out_x_next", n)], blocks, names + ["out_x_next"],
+                          [f"jac_x_next_{v}" for v in names],
+                          {"is_diff_in": [False] * (len(ins) + 1), "is_diff_out": [False] * len(ins)})
+        F = ca.Function("gn_interval", ins, [value(x, u, t0, zr, p)], names, ["x_next"],
+                        {"custom_jacobian": jac, "jac_penalty": 0})
         D = [ca.MX.sym(f"d_{k}", n) for k in range(N + 1)]
         E = [ca.MX.sym(f"e_{k}") for k in range(N)]
         Rf, V, PN = ca.MX.sym("r", n, N + 1), ca.MX.sym("v", N), ca.MX.sym("P_N", n, n)
         T0, ZR, OFF = ca.MX.sym("t0", N), ca.MX.sym("zr", 2, N), ca.MX.sym("off", N)
+        AP, BP = ca.MX.sym("A_plan", n, n * N), ca.MX.sym("B_plan", n, N)
         W, R, rw, js, pp = ca.DM(ctrl.W), ctrl.R, ctrl.rate_weight, ctrl.servo_row, ca.DM(ctrl.p)
         w, g, f = [], [], 0
         for k in range(N):
@@ -170,11 +181,14 @@ class FatropHorizon:
             f += ctrl.dt * (ca.bilin(W, D[k], D[k]) + R * E[k] ** 2)
             if rw:  # the commanded servo rate's cost (none by default)
                 f += ctrl.dt * rw * (E[k] - D[k][js] + OFF[k]) ** 2
-            g += [D[k + 1] - (F(Rf[:, k] + D[k], V[k] + E[k], T0[k], ZR[:, k], pp) - Rf[:, k + 1]), E[k] - D[k][js]]
+            args = [Rf[:, k] + D[k], V[k] + E[k], T0[k], ZR[:, k], pp]
+            if self.plan:
+                args += [AP[:, k * n:(k + 1) * n], BP[:, k]]
+            g += [D[k + 1] - (F(*args) - Rf[:, k + 1]), E[k] - D[k][js]]
         w.append(D[N])
         f += ca.bilin(PN, D[N], D[N])
-        self.nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(ca.vec(Rf), V, ca.vec(PN), T0, ca.vec(ZR), OFF), "f": f,
-                    "g": ca.vertcat(*g)}
+        par = [ca.vec(Rf), V, ca.vec(PN), T0, ca.vec(ZR), OFF] + ([ca.vec(AP), ca.vec(BP)] if self.plan else [])
+        self.nlp = {"x": ca.vertcat(*w), "p": ca.vertcat(*par), "f": f, "g": ca.vertcat(*g)}
         opts = {"structure_detection": "manual", "N": N, "nx": [n] * (N + 1), "nu": [1] * N + [0],
                 "ng": [1] * N + [0], "fatrop": self.options, "print_time": False, "error_on_fail": False}
         self.solver, self.nlpsol_s = timed(lambda: ca.nlpsol(name, "fatrop", self.nlp, opts))
@@ -203,7 +217,11 @@ class FatropHorizon:
         e = c.servo.linear_error
         lbg, ubg = np.zeros(N * (n + 1)), np.zeros(N * (n + 1))
         lbg[n::n + 1], ubg[n::n + 1] = -e - off, e - off
-        par = np.concatenate([r.ravel(), v, PN.T.ravel(), (k + np.arange(N)) * c.dt, zr.T.ravel(), off])
+        par = [r.ravel(), v, PN.T.ravel(), (k + np.arange(N)) * c.dt, zr.T.ravel(), off]
+        if self.plan:  # A_plan = [A_k ... A_{k+N-1}] side by side, B_plan the B_k as columns (column-major vec)
+            A, B = c._plan_jacobians()
+            par += [A[k:k + N].transpose(0, 2, 1).ravel(), B[k:k + N, :, 0].ravel()]
+        par = np.concatenate(par)
         return {"x0": w0, "p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg}
 
     def solution(self, k: int, w) -> tuple[np.ndarray, np.ndarray]:
@@ -340,19 +358,19 @@ def solver_row(label: str, rows: list[dict], u, u_rti, u_ref) -> dict:
 
 
 def print_table(rows: list[dict]) -> None:
-    print(f"\n{'solver':<38} {'median ms':>9} {'p95 ms':>8} {'max ms':>8} {'iter':>7} {'|u - u_RTI| rad':>19} "
+    print(f"\n{'solver':<42} {'median ms':>9} {'p95 ms':>8} {'max ms':>8} {'iter':>7} {'|u - u_RTI| rad':>19} "
           f"{'|u - u_conv| rad':>19}  notes")
     for r in rows:
         t, vr, vc = r["time"], r["vs_rti"], r["vs_converged"]
         it = f"{r['iterations_median']:g}/{r['iterations_max']}"
         note = (f"of which the HPIPM QP: median {r['qp']['median_s'] * 1e3:.2f} ms, p95 {r['qp']['p95_s'] * 1e3:.2f} ms"
                 if "qp" in r else f"converged {r['converged']}/{t['updates']}, non-finite {r['non_finite']}")
-        print(f"{r['solver']:<38} {t['median_s'] * 1e3:9.2f} {t['p95_s'] * 1e3:8.2f} {t['max_s'] * 1e3:8.2f} {it:>7} "
+        print(f"{r['solver']:<42} {t['median_s'] * 1e3:9.2f} {t['p95_s'] * 1e3:8.2f} {t['max_s'] * 1e3:8.2f} {it:>7} "
               f"{vr['median_rad']:8.1e} / {vr['max_rad']:7.1e} {vc['median_rad']:8.1e} / {vc['max_rad']:7.1e}  {note}")
     print("  iter: fatrop's count, median/largest; |u - ...|: the first command's distance, median / largest over the "
           "updates (u_conv: fatrop converged to 1e-8)")
     for r in rows[1:]:
-        print(f"  {r['solver']:<36} median: fatrop {r['fatrop_total']['median_s'] * 1e3:.2f} ms, of which its linear "
+        print(f"  {r['solver']:<40} median: fatrop {r['fatrop_total']['median_s'] * 1e3:.2f} ms, of which its linear "
               f"algebra {r['linear_algebra']['median_s'] * 1e3:.3f} ms and the function evaluations "
               f"{r['evaluations']['median_s'] * 1e3:.2f} ms; after fatrop returns "
               f"{r['after_fatrop']['median_s'] * 1e3:.2f} ms (CasADi's nlp_grad, the arguments, the shift)")
@@ -387,7 +405,8 @@ def run(args) -> int:
     if not jac_lib.compiled:
         print("  warning: no compiled Jacobian library: the CasADi virtual machine evaluates the Jacobians")
     jm = _JacobianModel(setup.model, jac_lib)
-    solvers, t_build = timed(lambda: [FatropHorizon(ctrl, jm, opts, "mpc_fatrop_" + key.replace("-", "_"))
+    solvers, t_build = timed(lambda: [FatropHorizon(ctrl, jm, opts, "mpc_fatrop_" + key.replace("-", "_"),
+                                                    plan_jacobians=key.endswith("plan_jacobians"))
                                       for _, key, opts in FATROP])
     ref = solvers[0]
     print(f"fatrop NLPs: {ref.nv} unknowns, {ref.nlp['g'].numel()} constraints; built in {t_build:.2f} s (nlpsol "
@@ -434,16 +453,18 @@ def run(args) -> int:
                     f"{fits(r['time']['max_s'], beat)} (median {fits(r['time']['median_s'], beat)})" for r in conv)
     print(f"\nverdict: {fastest['solver']} is the fastest per update (median "
           f"{fastest['time']['median_s'] * 1e3:.2f} ms); "
-          + ", ".join(f"{name} {x:.1f}x slower" if x >= 1 else f"{name} {1 / x:.1f}x faster"
-                      for name, x in ratios.items())
-          + f" (median update time against the RTI's {base * 1e3:.2f} ms). Converged fatrop against the update "
+          + f"median update time / the RTI-HPIPM's ({base * 1e3:.2f} ms): "
+          + "; ".join(f"{name.removeprefix('fatrop, ')} {x:.1f}x" for name, x in ratios.items())
+          + ". Converged fatrop against the update "
             f"interval ({interval * 1e3:.2f} ms) and a wingbeat ({beat * 1e3:.0f} ms), largest (and median): {fit}")
-    c8, c6, one = rows[1]["time"], rows[2]["time"], rows[3]["time"]
+    c8, c6, one, frozen = (r["time"] for r in rows[1:5])
     targets = [target_line("RTI-HPIPM update, median < update interval", base, interval, " s"),
                target_line("fatrop converged (1e-8), median < update interval", c8["median_s"], interval, " s"),
                target_line("fatrop converged (1e-6), median < update interval", c6["median_s"], interval, " s"),
                target_line("fatrop converged (1e-8), largest < one wingbeat", c8["max_s"], beat, " s"),
                target_line("fatrop max_iter 1, median < update interval", one["median_s"], interval, " s"),
+               target_line("fatrop max_iter 1, plan's Jacobians, median < update interval", frozen["median_s"],
+                           interval, " s"),
                target_line("fastest fatrop / RTI-HPIPM update time, median", min(ratios.values()), 1.0, "", rel="<")]
     total = time.perf_counter() - t_script
     print(f"total benchmark time {total:.0f} s")
