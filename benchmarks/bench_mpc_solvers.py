@@ -7,6 +7,9 @@ updates; ``--flight 20`` flies the whole plan) by the library's ``PredictiveCont
 16 intervals, 2 RK4 steps per interval, one SQP step per update with the plan's Jacobians, the QP by HPIPM), its
 commands held over each update and the plant flown by CVODES (``plant.py``), as ``track_controller`` flies it.
 Recorded per update: the state the controller measured, its command, its update time and, within it, the HPIPM QP's.
+The controller is then replayed at the recorded states (a fresh one: its commands are the flight's), each update just
+before fatrop's solves of that state, so that the ratios are taken over the same minutes of the machine's load; the
+flight's own times are printed beside.
 
 At each of those states the same horizon OCP is solved by fatrop (``nlpsol("fatrop")``, ``structure_detection
 "manual"``: N = 16 stages, nx 8, nu 1 (0 at the end), one stage constraint):
@@ -252,14 +255,14 @@ class FatropHorizon:
                 "linear_algebra_s": float(fs.get("compute_sd_time", 0.0)), "evaluations_s": evals, "X": X, "U": U}
 
 
-def fly_rti(setup, case, K: int):
-    """The library's controller over ``K`` updates of ``case`` (the loop of ``track_controller``): the measured
-    states, the commands, the update times and the HPIPM QP's times within them."""
+def timed_controller(setup):
+    """A fresh library controller whose QP solves are timed (its own ``HorizonQp.solve``, wrapped on the
+    instance), and the list the times go to."""
     ctrl = setup.controller()
     qp_times: list[float] = []
     solve = ctrl.qp.solve
 
-    def timed_qp(**kw):  # the instance's own solve, timed
+    def timed_qp(**kw):
         tic = time.perf_counter()
         try:
             return solve(**kw)
@@ -267,6 +270,13 @@ def fly_rti(setup, case, K: int):
             qp_times.append(time.perf_counter() - tic)
 
     ctrl.qp.solve = timed_qp
+    return ctrl, qp_times
+
+
+def fly_rti(setup, case, K: int):
+    """The library's controller over ``K`` updates of ``case`` (the loop of ``track_controller``): the measured
+    states, the commands, the update times and the HPIPM QP's times within them."""
+    ctrl, qp_times = timed_controller(setup)
     plant = wind_twin(setup.model, scaled_mass(setup.model.vehicle, case.mass_factor))
     p = np.array(setup.trim.p, float)
     p[setup.model.description.index("params", "mass_centre_x")] += case.mass_centre_shift_m
@@ -369,7 +379,7 @@ def print_table(rows: list[dict]) -> None:
               f"{vr['median_rad']:8.1e} / {vr['max_rad']:7.1e} {vc['median_rad']:8.1e} / {vc['max_rad']:7.1e}  {note}")
     print("  iter: fatrop's count, median/largest; |u - ...|: the first command's distance, median / largest over the "
           "updates (u_conv: fatrop converged to 1e-8)")
-    for r in rows[1:]:
+    for r in (r for r in rows if "fatrop_total" in r):
         print(f"  {r['solver']:<40} median: fatrop {r['fatrop_total']['median_s'] * 1e3:.2f} ms, of which its linear "
               f"algebra {r['linear_algebra']['median_s'] * 1e3:.3f} ms and the function evaluations "
               f"{r['evaluations']['median_s'] * 1e3:.2f} ms; after fatrop returns "
@@ -417,8 +427,11 @@ def run(args) -> int:
     per = [[] for _ in solvers]
     check_at = set(np.linspace(0, K - 1, CHECKS).round().astype(int).tolist())
     checks = []
+    replay, replay_qp = timed_controller(setup)  # the RTI again at the same states, interleaved with fatrop
+    u_replay = []
     tic = time.perf_counter()
     for k in range(K):
+        u_replay.append(replay.update(k, xs[k]))
         for i, s in enumerate(solvers):
             row = s.update(k, xs[k])
             if i == 0 and k in check_at and np.isfinite(row["u"]):
@@ -428,36 +441,45 @@ def run(args) -> int:
             per[i].append(row)
     t_fatrop = time.perf_counter() - tic
     la = os.getloadavg()
-    print(f"fatrop at the {K} states: {t_fatrop:.1f} s wall (every solver, the checks); load average now "
-          f"{la[0]:.2f} {la[1]:.2f} {la[2]:.2f}")
+    u_replay = np.array(u_replay)
+    print(f"fatrop at the {K} states, each update after the RTI's replay: {t_fatrop:.1f} s wall (every solver, the "
+          f"checks); load average now {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}; the replayed RTI's commands differ from "
+          f"the flight's by at most {np.max(np.abs(u_replay - u_rti)):.1e} rad")
     us = [np.array([r["u"] for r in rows]) for rows in per]
     u_ref = us[0]
-    rti = {"solver": "RTI-HPIPM (library controller)", "time": summary(t_rti), "qp": summary(t_qp),
-           "iterations_median": 1.0, "iterations_max": 1, "vs_rti": diff_summary(u_rti, u_rti),
-           "vs_converged": diff_summary(u_rti, u_ref), "qp_failures": ctrl.failures}
-    rows = [rti] + [solver_row(label, p, u, u_rti, u_ref) for (label, _, _), p, u in zip(FATROP, per, us)]
+
+    def rti_row(label, times, qp, u, failures):
+        return {"solver": label, "time": summary(times), "qp": summary(qp), "iterations_median": 1.0,
+                "iterations_max": 1, "vs_rti": diff_summary(u, u_rti), "vs_converged": diff_summary(u, u_ref),
+                "qp_failures": failures}
+
+    rti = rti_row("RTI-HPIPM, replayed beside fatrop", replay.times, replay_qp[:len(replay.times)], u_replay,
+                  replay.failures)
+    rows = [rti, *[solver_row(label, p, u, u_rti, u_ref) for (label, _, _), p, u in zip(FATROP, per, us, strict=True)],
+            rti_row("RTI-HPIPM, in the flight", t_rti, t_qp, u_rti, ctrl.failures)]
     print_table(rows)
     dq = max(c["du_rad"] for c in checks) if checks else float("nan")
     print(f"the converged point is the controller's OCP's: one SQP step of the library's HPIPM QP with the Jacobians "
           f"at fatrop's solution (tolerance 1e-8) moves the first command by at most {dq:.1e} rad ({len(checks)} "
           f"updates; HPIPM's own tolerances)")
+    fat_rows = rows[1:-1]
 
     interval, beat = float(ctrl.dt), float(ctrl.T)
     base = rti["time"]["median_s"]
-    fastest = min(rows, key=lambda r: r["time"]["median_s"])
-    ratios = {r["solver"]: r["time"]["median_s"] / base for r in rows[1:]}
-    conv = [r for r in rows[1:] if "converged" in r["solver"]]
+    fastest = min([rti, *fat_rows], key=lambda r: r["time"]["median_s"])
+    ratios = {r["solver"]: r["time"]["median_s"] / base for r in fat_rows}
+    conv = [r for r in fat_rows if "converged" in r["solver"]]
     fit = "; ".join(f"{r['solver'].split('(')[-1].rstrip(')')}: median {r['time']['median_s'] * 1e3:.1f} ms, p95 "
                     f"{r['time']['p95_s'] * 1e3:.1f} ms, largest {r['time']['max_s'] * 1e3:.1f} ms -> update interval "
                     f"{fits(r['time']['max_s'], interval)} (median {fits(r['time']['median_s'], interval)}), wingbeat "
                     f"{fits(r['time']['max_s'], beat)} (median {fits(r['time']['median_s'], beat)})" for r in conv)
     print(f"\nverdict: {fastest['solver']} is the fastest per update (median "
           f"{fastest['time']['median_s'] * 1e3:.2f} ms); "
-          + f"median update time / the RTI-HPIPM's ({base * 1e3:.2f} ms): "
+          + f"median update time / the replayed RTI-HPIPM's ({base * 1e3:.2f} ms): "
           + "; ".join(f"{name.removeprefix('fatrop, ')} {x:.1f}x" for name, x in ratios.items())
           + ". Converged fatrop against the update "
             f"interval ({interval * 1e3:.2f} ms) and a wingbeat ({beat * 1e3:.0f} ms), largest (and median): {fit}")
-    c8, c6, one, frozen = (r["time"] for r in rows[1:5])
+    c8, c6, one, frozen = (r["time"] for r in fat_rows)
     targets = [target_line("RTI-HPIPM update, median < update interval", base, interval, " s"),
                target_line("fatrop converged (1e-8), median < update interval", c8["median_s"], interval, " s"),
                target_line("fatrop converged (1e-6), median < update interval", c6["median_s"], interval, " s"),
@@ -479,7 +501,7 @@ def run(args) -> int:
         "total_s": total,
         "per_update": {"rti_s": t_rti, "rti_qp_s": t_qp, "u_rti": u_rti,
                        **{key: {f: [r[f] for r in p] for f in ("u", "wall_s", "iterations", "return_flag")}
-                          for (_, key, _), p in zip(FATROP, per)}}})
+                          for (_, key, _), p in zip(FATROP, per, strict=True)}}})
     return 0
 
 
