@@ -331,7 +331,8 @@ def result_name(case: str) -> str:
     """``bench_mpc_solvers`` for the nominal case, else with the case's name appended."""
     if case == "nominal":
         return "bench_mpc_solvers"
-    return "bench_mpc_solvers_" + "".join(ch if ch.isalnum() else "_" for ch in case).strip("_").replace("__", "_")
+    word = case.replace("+", " plus").replace("-", " minus").replace("%", " ")
+    return "bench_mpc_solvers_" + "_".join("".join(ch if ch.isalnum() else " " for ch in word).split())
 
 
 def main(argv=None) -> int:
