@@ -38,7 +38,7 @@ only the primal guess), all with the barrier started at 1e-5 (the warm start is 
 start took one iteration more):
 
 * converged to fatrop's default tolerance 1e-8: the converged OCP, the reference of the commands;
-* converged to 1e-6 (its commands within about 1e-7 rad of the 1e-8 ones);
+* converged to 1e-6 (its commands within 2e-7 rad of the 1e-8 ones on the nominal flight);
 * ``max_iter`` 1: fatrop's counterpart of a real-time iteration. fatrop counts its iterations from 0 and stops after
   ``max_iter``, so this is two Newton steps (``max_iter`` 0 returns the guess): its fewest;
 * ``max_iter`` 1 with the plan's Jacobians (the controller's frozen sensitivities, as parameters): the RTI's own
@@ -436,7 +436,8 @@ def run(args) -> int:
         for i, s in enumerate(solvers):
             row = s.update(k, xs[k])
             if i == 0 and k in check_at and np.isfinite(row["u"]):
-                checks.append({"update": k, "du_rad": sqp_step_check(ctrl, k, xs[k], row["X"], row["U"])})
+                checks.append({"update": k, "converged": row["success"],
+                               "du_rad": sqp_step_check(ctrl, k, xs[k], row["X"], row["U"])})
             row.pop("X")
             row.pop("U")
             per[i].append(row)
@@ -459,10 +460,13 @@ def run(args) -> int:
     rows = [rti, *[solver_row(label, p, u, u_rti, u_ref) for (label, _, _), p, u in zip(FATROP, per, us, strict=True)],
             rti_row("RTI-HPIPM, in the flight", t_rti, t_qp, u_rti, ctrl.failures)]
     print_table(rows)
-    dq = max(c["du_rad"] for c in checks) if checks else float("nan")
+    done = [c["du_rad"] for c in checks if c["converged"]]
     print(f"the converged point is the controller's OCP's: one SQP step of the library's HPIPM QP with the Jacobians "
-          f"at fatrop's solution (tolerance 1e-8) moves the first command by at most {dq:.1e} rad ({len(checks)} "
-          f"updates; HPIPM's own tolerances)")
+          f"at fatrop's solution (tolerance 1e-8) moves the first command by at most "
+          f"{max(done) if done else float('nan'):.1e} rad at the {len(done)} of {len(checks)} checked updates where "
+          f"fatrop converged (HPIPM's own tolerances)"
+          + ("" if len(done) == len(checks) else
+             f"; by {max(c['du_rad'] for c in checks if not c['converged']):.1e} rad where it stopped short"))
     fat_rows = rows[1:-1]
 
     interval, beat = float(ctrl.dt), float(ctrl.T)
