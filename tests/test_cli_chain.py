@@ -317,11 +317,11 @@ def test_chained_turn_gives_the_same_answer(tmp_path, capsys):
     assert main([*turn, "--out", str(tmp_path / "b"), "--trim", str(tmp_path / "t" / "trim_paper_6dof.json")]) == 0
     chained = _json(capsys)
     # the chained trim is the file's orbit solved again from its 8 digits (the same to 1e-11); the plan, converged to
-    # its own tolerances (constraints 1e-8), carries that into the heading at 1e-8 (measured 7e-9)
+    # its own tolerances (constraints 1e-8), carries that into the heading at 1e-8 (measured 7e-9) and the altitude
     assert direct["verification"]["heading_change_deg"] == pytest.approx(chained["verification"]["heading_change_deg"],
                                                                          rel=1e-7)
     assert direct["verification"]["altitude_error_m"] == pytest.approx(chained["verification"]["altitude_error_m"],
-                                                                       rel=1e-6, abs=1e-9)
+                                                                       abs=1e-7)  # 0.88 mm, measured 5e-9 m apart
 
 
 @pytest.mark.slow
