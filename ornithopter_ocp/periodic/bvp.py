@@ -36,12 +36,10 @@ from .newton import SparseNewton
 __all__ = ["PeriodicSystem", "PeriodicBVP", "BvpSolution", "NodeGuess"]
 
 
-#: IPOPT's acceptance of an optimum (problems with an objective): the equations hold to 1e-10 and the scaled KKT
-#: error is below 1e-5 for 3 iterations. On a fine collocation mesh the multipliers are ill-conditioned, so the dual
-#: infeasibility stalls at about 1e-5 while the steps are 1e-13 (measured: the vehicle's least-power level trim on
-#: the 48 x 6 mesh, 2.3149502 W reached at iteration 7, then 100 s of stalled iterations and a failed restoration)
+#: IPOPT's acceptance of an optimum (with an objective): the equations to 1e-10, the scaled KKT error below 1e-5 for
+#: 3 iterations; a fine mesh's ill-conditioned multipliers stall the dual infeasibility at 1e-5 with steps of 1e-13
+#: (measured: the vehicle's least-power level trim, 100 s of stalled iterations, then a failed restoration)
 OPTIMUM_OPTIONS = {"acceptable_tol": 1e-5, "acceptable_constr_viol_tol": 1e-10, "acceptable_iter": 3}
-
 
 class PeriodicBVP:
     """Collocation of one period of a :class:`PeriodicSystem` with free parameters and targets.

@@ -148,14 +148,13 @@ def disturbance_gains(riccati, *, phases: int, stride: int, dt: float) -> np.nda
 
     def rhs(Y, j, phase):  # -dY/dt at half-step index j; Y = [Psi | G_0 ... G_{phases-1}]
         out = Acl_t[j] @ Y
-        if phase is not None:
-            out[:, n * (1 + phase):n * (2 + phase)] += P[j] / dt
+        out[:, n * (1 + phase):n * (2 + phase)] += P[j] / dt
         return out
 
-    def back(Y, first, last, forcing=True):  # RK4 from step ``last`` back to step ``first`` (full-step indices)
+    def back(Y, first, last):  # RK4 from step ``last`` back to step ``first`` (full-step indices)
         saved = {}
         for k in range(last - 1, first - 1, -1):
-            ph = (k // per) % phases if forcing else None
+            ph = (k // per) % phases
             k1 = rhs(Y, 2 * k + 2, ph)
             k2 = rhs(Y + h / 2 * k1, 2 * k + 1, ph)
             k3 = rhs(Y + h / 2 * k2, 2 * k + 1, ph)
