@@ -363,6 +363,8 @@ def test_track_starts_from_the_trim_file_and_refuses_bad_settings(trim_file, tmp
     assert "--sqp-iterations = 0; expected an integer >= 1" in capsys.readouterr().err
     assert main(["track", "--out", str(tmp_path), "--disturbance-gain", "2"]) == 2
     assert "--disturbance-gain = 2.0; expected a gain in (0, 1]" in capsys.readouterr().err
+    assert main(["track", "--out", str(tmp_path), "--disturbance-window", "-1"]) == 2
+    assert "--disturbance-window = -1; expected an integer >= 0 [wingbeats] (0: no estimate)" in capsys.readouterr().err
 
 
 @pytest.mark.slow

@@ -39,7 +39,7 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
                     f"altitude plus the scenario's climb, {climb:+.4g} m)")
     tr.add_argument("--duration", type=float, default=None,
                     help=f"[s], whole wingbeats ({scenario_default('levelup', 'duration_s', 's')})")
-    divisors = [d for d in range(MPC_MINIMA["updates_per_beat"], STEPS_PER_PERIOD + 1) if STEPS_PER_PERIOD % d == 0]
+    divisors = _divisors()
     tr.add_argument("--updates-per-beat", type=int, default=_MPC.updates_per_beat,
                     help=f"mpc: control updates (and horizon intervals) per wingbeat, a divisor of {STEPS_PER_PERIOD} "
                          f"(accepted: {', '.join(map(str, divisors[:-1]))} or {divisors[-1]})")
@@ -65,6 +65,11 @@ def add_track_command(sub, fmt, common, trim_file) -> None:
                          f"{_MPC.disturbance_gain:g} per wingbeat)")
 
 
+def _divisors() -> list[int]:
+    """The accepted updates per wingbeat: the divisors of the reference's steps per wingbeat, from the smallest."""
+    return [d for d in range(MPC_MINIMA["updates_per_beat"], STEPS_PER_PERIOD + 1) if STEPS_PER_PERIOD % d == 0]
+
+
 def _at_least(field: str) -> str:
     """The accepted range of an integer setting of the predictive controller."""
     return f"accepted: an integer >= {MPC_MINIMA[field]}"
@@ -72,6 +77,9 @@ def _at_least(field: str) -> str:
 
 def _cmd_track(args) -> int:
     """``ornithopter-ocp track`` (0: every check passed, 2: a check failed)."""
+    w = args.disturbance_window
+    if w is not None and w < 0:  # the flag's 0 is the settings' None (no estimate)
+        raise ValueError(f"--disturbance-window = {w}; expected an integer >= 0 [wingbeats] (0: no estimate)")
     try:  # before the trim; the error names the flag
         settings = MpcSettings(updates_per_beat=args.updates_per_beat, horizon_beats=args.horizon_beats,
                                substeps=args.substeps, iterations=args.sqp_iterations,
@@ -84,8 +92,9 @@ def _cmd_track(args) -> int:
             msg = msg.replace(f"MpcSettings.{field}", flag)
         raise ValueError(msg) from None
     if STEPS_PER_PERIOD % settings.updates_per_beat:
+        divisors = _divisors()
         raise ValueError(f"--updates-per-beat {settings.updates_per_beat}; expected a divisor of {STEPS_PER_PERIOD} "
-                         "(the reference's RK4 steps per wingbeat)")
+                         f"(the reference's RK4 steps per wingbeat): one of {divisors}")
     ctx = context_of(args)
     given_trim(args, ctx)
     res = track_stage(ctx, controller=args.controller, settings=settings, target_altitude=args.target_altitude,
